@@ -1,0 +1,1 @@
+"""Digital twin driver: scenarios, MuJoCo–DEM coupling, MISTRAL checks, recordings and sweeps."""
