@@ -1,0 +1,95 @@
+"""Dispatch a validated scenario to the code that runs its kind, inside a run directory."""
+
+from __future__ import annotations
+
+import inspect
+import logging
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+from twin.checkpoint import Checkpointer
+from twin.progress import Progress
+from twin.rundir import RunDir
+from twin.scenario import NotAvailable, Scenario, _import
+
+log = logging.getLogger("twin.run")
+
+#: Where each kind's runner lives (first importable one wins): ``"module:function"``.
+RUNNERS: dict[str, tuple[str, ...]] = {
+    "dem": ("dem.output:run_dem_scenario",),
+    "mistral": ("twin.mistral:run_mistral", "twin.mistral_envelope:run_mistral"),
+    "twin": ("twin.coupling:run_twin_scenario",),
+    "sweep": ("twin.sweep:run_sweep_scenario",),
+}
+
+CHECKPOINT_DIR = "checkpoint"
+
+
+def runner(kind: str) -> Callable:
+    """The function that runs scenarios of `kind`; NotAvailable if its module has not landed."""
+    for target in RUNNERS[kind]:
+        try:
+            return _import(target)
+        except LookupError:
+            continue
+    raise NotAvailable(kind, " or ".join(RUNNERS[kind]))
+
+
+def duration_s(scenario: Scenario) -> float:
+    """Simulated duration of a dem or twin scenario (0 if it has none), s."""
+    for key in ("twin", "dem"):
+        value = getattr(scenario.blocks.get(key), "duration_s", None)
+        if isinstance(value, (int, float)):
+            return float(value)
+    return 0.0
+
+
+def run_scenario(
+    scenario: Scenario,
+    run_dir: RunDir,
+    seed: int = 0,
+    overrides: tuple[str, ...] = (),
+    show_progress: bool = True,
+    as_json: bool = False,
+    checkpoint_interval_s: float | None = None,
+) -> dict[str, Any]:
+    """Run `scenario` into `run_dir`; return its ``results.json`` figures (plus ``wall_time_s``).
+
+    The runners write their own outputs into the directory; this adds the run's wall time to
+    ``results.json``. Keyword arguments a runner does not take (``progress``, ``checkpointer``)
+    are not passed to it.
+    """
+    run = runner(scenario.kind)
+    started = time.perf_counter()
+    log.info("running %s scenario %s (seed %d)", scenario.kind, scenario.name, seed)
+    available = {
+        "raw_scenario": scenario.raw,
+        "scenario": scenario,
+        "out_dir": run_dir.path,
+        "seed": seed,
+        "overrides": list(overrides),
+        "as_json": as_json,
+    }
+    with Progress(duration_s(scenario), scenario.name, enabled=show_progress) as progress:
+        with Checkpointer(run_dir.file(CHECKPOINT_DIR), checkpoint_interval_s) as checkpointer:
+            available.update(progress=progress, checkpointer=checkpointer)
+            results = run(**_accepted(run, available))
+    results = results if isinstance(results, dict) else {}
+    wall = time.perf_counter() - started
+    merged = run_dir.update_results({**results, "wall_time_s": wall})
+    log.info("finished in %.3f s", wall)
+    return merged
+
+
+def _accepted(function: Callable, available: dict[str, Any]) -> dict[str, Any]:
+    """The entries of `available` that `function` takes as parameters (by name)."""
+    parameters = inspect.signature(function).parameters
+    if any(p.kind is p.VAR_KEYWORD for p in parameters.values()):
+        return available
+    return {k: v for k, v in available.items() if k in parameters}
+
+
+def checkpoint_dir(run_dir: Path) -> Path:
+    """Folder holding a run's checkpoint."""
+    return Path(run_dir) / CHECKPOINT_DIR

@@ -1,0 +1,249 @@
+"""Scenario files: the top-level schema (kind, name, description, reference) and the per-kind blocks.
+
+A scenario is one YAML mapping::
+
+    kind: dem                      # mistral | dem | twin | sweep
+    name: drop_ysz_150mm           # identifier, used for the run directory
+    description: ...
+    reference: "§4.3.1.5, table 4.29"
+    dem: {...}                     # the blocks the kind allows (see KIND_BLOCKS)
+    output: {...}
+
+Each block's schema lives next to the code that uses it; :data:`KIND_BLOCKS` names it as
+``"module:Class"`` and it is imported when first needed, so a kind whose code has not landed
+reports "not available yet" instead of failing the whole package.
+
+``--scale F`` (:func:`scale_scenario`) shrinks a scenario for quick looks: see its docstring.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import difflib
+import importlib
+import math
+from pathlib import Path
+from typing import Any, Literal
+
+from dem.errors import InputError
+from dem.schema import apply_override, block, dump, load, load_yaml_file, spec
+
+KINDS = ("mistral", "dem", "twin", "sweep")
+
+#: The blocks each kind allows: top-level key -> ``"module:Class"`` of its schema (a @block).
+#: A key marked required must be present.
+KIND_BLOCKS: dict[str, dict[str, tuple[str, bool]]] = {
+    "dem": {"dem": ("dem.config:DemConfig", True), "output": ("dem.config:OutputConfig", False)},
+    "mistral": {},  # filled from twin.mistral_config.MISTRAL_BLOCKS when it lands
+    "twin": {},  # filled from the coupling helper's config when it lands
+    "sweep": {"sweep": ("twin.sweep_config:SweepConfig", True)},
+}
+
+#: For kinds whose blocks are declared by the owning module: ``"module:ATTRIBUTE"`` of a
+#: mapping ``key -> (class, required)``.
+KIND_BLOCK_TABLES = {
+    "mistral": "twin.mistral_config:MISTRAL_BLOCKS",
+    "twin": "twin.twin_config:TWIN_BLOCKS",
+}
+
+#: Where ``twin list`` and scenario names look.
+LIBRARY_DIR = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+class NotAvailable(InputError):
+    """A scenario kind whose implementation is not in this checkout yet."""
+
+    def __init__(self, kind: str, missing: str):
+        super().__init__("kind", f"scenario kind '{kind}' is not available yet ({missing} is missing)")
+
+
+@block
+class Header:
+    """The keys every scenario has."""
+
+    kind: Literal["mistral", "dem", "twin", "sweep"] = spec("what runs the scenario")
+    name: str = spec("identifier: letters, digits, '_' and '-'; names the run directory")
+    description: str = spec("one or two sentences on what the scenario shows", default="")
+    reference: str = spec("dissertation section / table / figure it reproduces", default="")
+
+    def __post_init__(self):
+        if not self.name or not all(c.isalnum() or c in "_-." for c in self.name):
+            raise InputError("name", f"{self.name!r}: use letters, digits, '_', '-' and '.' only")
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: its header, its loaded blocks and the raw mapping they came from."""
+
+    header: Header
+    blocks: dict[str, Any]
+    raw: dict
+
+    @property
+    def kind(self) -> str:
+        return self.header.kind
+
+    @property
+    def name(self) -> str:
+        return self.header.name
+
+    def resolved(self) -> dict:
+        """The scenario with every default filled in (what actually runs), as plain data."""
+        out = dump(self.header)
+        out.update({key: dump(value) for key, value in self.blocks.items()})
+        return out
+
+
+def _import(target: str) -> Any:
+    module_name, _, attr = target.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        if exc.name and (module_name == exc.name or module_name.startswith(exc.name + ".")):
+            raise LookupError(module_name) from None
+        raise
+    if not hasattr(module, attr):
+        raise LookupError(target)
+    return getattr(module, attr)
+
+
+def block_classes(kind: str) -> dict[str, tuple[type, bool]]:
+    """The schema classes of `kind`'s blocks: key -> (class, required); NotAvailable if missing."""
+    table = dict(KIND_BLOCKS[kind])
+    try:
+        if kind in KIND_BLOCK_TABLES:
+            table.update(_import(KIND_BLOCK_TABLES[kind]))
+        classes = {}
+        for key, (target, required) in table.items():
+            classes[key] = (_import(target) if isinstance(target, str) else target, required)
+    except LookupError as exc:
+        raise NotAvailable(kind, str(exc.args[0])) from None
+    if not classes:
+        raise NotAvailable(kind, KIND_BLOCK_TABLES.get(kind, "its schema"))
+    return classes
+
+
+def validate(raw: dict) -> Scenario:
+    """Check every key of the scenario mapping `raw`; raise InputError naming the first bad one."""
+    if not isinstance(raw, dict):
+        raise InputError("", "a scenario is a mapping of keys at the top level")
+    header_names = [f.name for f in dataclasses.fields(Header)]
+    header = load(Header, {k: v for k, v in raw.items() if k in header_names})
+    classes = block_classes(header.kind)
+    allowed = header_names + list(classes)
+    for key in raw:
+        if key not in allowed:
+            close = difflib.get_close_matches(str(key), allowed, n=1)
+            hint = f"did you mean '{close[0]}'?" if close else f"valid keys: {', '.join(allowed)}"
+            raise InputError(str(key), f"unknown key for kind '{header.kind}'; {hint}")
+    blocks = {}
+    for key, (cls, required) in classes.items():
+        if key in raw:
+            blocks[key] = load(cls, raw[key], key)
+        elif required:
+            raise InputError(key, f"missing required block for kind '{header.kind}'")
+        else:
+            blocks[key] = load(cls, {}, key)
+    return Scenario(header, blocks, raw)
+
+
+def library(directory: Path = LIBRARY_DIR) -> list[Path]:
+    """The scenario files of the library, sorted by name."""
+    return sorted(directory.glob("*.yaml")) if directory.is_dir() else []
+
+
+def resolve_path(name_or_path: str | Path, directory: Path = LIBRARY_DIR) -> Path:
+    """A scenario file given as a path or as a library name (``drop_ysz_150mm``)."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    candidate = directory / f"{path.name}.yaml" if path.suffix == "" else directory / path.name
+    if len(path.parts) == 1 and candidate.is_file():
+        return candidate
+    names = [p.stem for p in library(directory)]
+    close = difflib.get_close_matches(path.stem, names, n=3)
+    hint = f"did you mean {', '.join(close)}? " if close else ""
+    available = ", ".join(names) if names else "none"
+    raise InputError("", f"{name_or_path}: no such scenario file or name; {hint}available: {available}")
+
+
+def load_raw(
+    source: str | Path,
+    overrides: list[str] | tuple[str, ...] = (),
+    scale: float | None = None,
+) -> dict:
+    """Read a scenario file, inline a sweep's base file, apply ``--set`` overrides and ``--scale``.
+
+    Overrides use dotted key paths (``dem.dt_s=2e-6``) and act on the raw mapping before it is
+    validated, so a bad override is reported like a bad key in the file.
+    """
+    path = resolve_path(source)
+    raw = load_yaml_file(path)
+    inline_sweep_base(raw, path.parent)
+    for assignment in overrides:
+        apply_override(raw, assignment)
+    if scale is not None:
+        raw = scale_scenario(raw, scale)
+    return raw
+
+
+def inline_sweep_base(raw: dict, directory: Path) -> None:
+    """Replace ``sweep.base: file.yaml`` (relative to the sweep file) by the file's mapping."""
+    sweep = raw.get("sweep")
+    if raw.get("kind") != "sweep" or not isinstance(sweep, dict):
+        return
+    base = sweep.get("base")
+    if isinstance(base, str):
+        base_path = Path(base) if Path(base).is_absolute() else directory / base
+        if not base_path.is_file():
+            raise InputError("sweep.base", f"{base}: no such scenario file (looked in {directory})")
+        sweep["base"] = load_yaml_file(base_path)
+        inline_sweep_base(sweep["base"], base_path.parent)
+
+
+#: Keys of a ``dem.particles.bed`` block scaled by --scale (footprint lengths, particle count).
+_BED_FOOTPRINT_KEYS = ("length_m", "width_m")
+_BED_COUNT_KEYS = ("n_particles", "count")
+
+
+def scale_scenario(raw: dict, factor: float) -> dict:
+    """A copy of `raw` shrunk by `factor` in particle count, for quick looks (``--scale F``).
+
+    Rule: particle size, bed height, materials, motions and duration are kept; the bed's
+    footprint lengths (``length_m``, ``width_m`` of ``dem.particles.bed``, also inside a twin or
+    sweep scenario) are multiplied by ``sqrt(F)``, so the footprint area and with it the number
+    of particles of a settled bed scale by ``F`` while the depth the tools dig into stays the same.
+    An explicit particle count in the bed block is multiplied by ``F`` (at least 1). Explicit
+    particle lists (single-impact tests) are never changed: they are already minimal.
+
+    Raises:
+        InputError: if `factor` is not in (0, 1].
+    """
+    if not (isinstance(factor, (int, float)) and 0 < factor <= 1 and math.isfinite(factor)):
+        raise InputError("--scale", f"{factor!r} is out of range; allowed: 0 < F <= 1")
+    scaled = copy.deepcopy(raw)
+    for bed in _beds(scaled):
+        for key in _BED_FOOTPRINT_KEYS:
+            if isinstance(bed.get(key), (int, float)):
+                bed[key] = bed[key] * math.sqrt(factor)
+        for key in _BED_COUNT_KEYS:
+            if isinstance(bed.get(key), int) and not isinstance(bed.get(key), bool):
+                bed[key] = max(1, round(bed[key] * factor))
+    return scaled
+
+
+def _beds(raw: Any) -> list[dict]:
+    """Every ``particles.bed`` mapping inside `raw` (a dem block, a twin's, a sweep's base)."""
+    found = []
+    if isinstance(raw, dict):
+        particles = raw.get("particles")
+        if isinstance(particles, dict) and isinstance(particles.get("bed"), dict):
+            found.append(particles["bed"])
+        for key, value in raw.items():
+            if key != "particles":
+                found.extend(_beds(value))
+    elif isinstance(raw, list):
+        for value in raw:
+            found.extend(_beds(value))
+    return found
