@@ -1,0 +1,150 @@
+"""Hertz–Mindlin contact with Coulomb limit and EPSD2 rolling resistance for one contact (§4.3.1.1).
+
+One function serves particle–particle, particle–plane and particle–mesh contacts.  The caller
+finds the overlap and the contact frame and keeps the two history vectors of the contact; the
+function updates them in place and returns the force and rolling torque on "this" particle.
+
+How callers build the inputs (LIGGGHTS ``hertz``/``mindlin``/``epsd2`` conventions):
+
+* ``normal``: unit vector from the other body towards this particle's centre (for spheres
+  ``(x_i - x_j)/|x_i - x_j|``; for a wall, the wall normal on the particle's side).
+* ``v_rel``: velocity of this particle's contact point minus the other body's contact point,
+  ``v_i - v_j - (R_i ω_i + R_j ω_j) × n`` for two spheres, ``v_i - R_i ω_i × n - v_wall(c)`` for a
+  wall moving with velocity ``v_wall(c) = v + Ω × (c - origin)`` at the contact point ``c``.
+* ``w_rel``: ``ω_i - ω_j`` (``ω_i - Ω`` for a wall).
+* The torque of the returned contact force about this particle's centre is ``-R_i n × F``; add
+  the returned rolling torque to it.  For two spheres the other body receives ``-F``,
+  ``-R_j n × F`` and ``-M_roll``; computing the contact from each side (full neighbour list)
+  gives exactly those values because every operation below is odd in (n, v_rel, w_rel, history).
+* ``r_eff``: R* = R_i R_j/(R_i + R_j) (R_i for a wall), ``m_eff``: m* (m_i for a wall),
+  ``r_roll``: rolling radius R_r of eq. 4.16 (R* for spheres, R_i for a wall).
+* ``params``: the row ``pair_params[mat_i, mat_j]`` of :mod:`dem.materials`.
+* ``shear``, ``roll``: float64[3] history of this contact (zero when the contact starts; the caller
+  zeroes them as soon as the overlap is gone).
+"""
+
+import math
+
+from numba import njit
+
+from dem.materials import PAIR_BETA, PAIR_CLAMP, PAIR_MU_R, PAIR_MU_S, PAIR_SHEAR, PAIR_YOUNGS
+
+_TWO_SQRT_5_6 = 2.0 * math.sqrt(5.0 / 6.0)
+
+
+@njit(cache=True)
+def contact_force(delta_n, normal, v_rel, w_rel, r_eff, m_eff, r_roll, params, shear, roll, dt):
+    """Force and EPSD2 rolling torque on this particle for one contact with overlap delta_n > 0.
+
+    Normal (eq. 4.5–4.9): ``F_n = k_n δ - γ_n v_n`` with ``k_n = 4/3 E* √(R* δ)``,
+    ``γ_n = 2√(5/6) β √(S_n m*)``, ``S_n = 2 E* √(R* δ)``; clamped at F_n ≥ 0 where
+    ``params[PAIR_CLAMP]`` is 1.  Tangential (eq. 4.10–4.15, LIGGGHTS ``tangential history``):
+    the spring displacement ``shear`` is rotated onto the current tangent plane (keeping its
+    length), incremented by ``v_t dt``; ``F_t = -k_t shear - γ_t v_t`` with ``k_t = S_t =
+    8 G* √(R* δ)``.  If ``k_t |shear| > μs |F_n|`` (eq. 4.11) the spring force is scaled to the
+    Coulomb limit, the damping dropped and ``shear`` reset to ``-F_t/k_t``.  Rolling (eq. 4.16,
+    LIGGGHTS ``rolling_friction epsd2``): a rolling spring ``k_r = 2.25 k_n μr² R_r²`` accumulates
+    the torque ``roll += k_r ω_t dt`` (ω_t: ``w_rel`` without its normal part), capped at
+    ``μr R_r |F_n|``; the torque on this particle is ``-roll``.  When rolling persists the cap holds
+    and the torque is eq. 4.16, ``-μr R_r F_n ω_t/|ω_t|``; the spring gives a finite-stiffness
+    static response instead of the sign flipping of the constant-torque form at rest.
+
+    Args:
+        delta_n: normal overlap, m (> 0).
+        normal: unit normal (x, y, z) towards this particle.
+        v_rel: contact-point relative velocity (x, y, z), m/s.
+        w_rel: relative angular velocity (x, y, z), rad/s.
+        r_eff: equivalent radius R*, m.
+        m_eff: equivalent mass m*, kg.
+        r_roll: rolling radius R_r, m.
+        params: float64[N_PAIR_PARAMS] pair row of ``pair_params``.
+        shear: float64[3] tangential spring displacement, m (updated in place).
+        roll: float64[3] rolling spring torque, N m (updated in place).
+        dt: time step, s.
+
+    Returns:
+        (fx, fy, fz, mx, my, mz): contact force on this particle (N) and rolling torque (N m).
+    """
+    nx, ny, nz = normal
+    vx, vy, vz = v_rel
+    sqrt_rd = math.sqrt(r_eff * delta_n)
+    e_eff = params[PAIR_YOUNGS]
+    kn = 4.0 / 3.0 * e_eff * sqrt_rd
+    kt = 8.0 * params[PAIR_SHEAR] * sqrt_rd
+    damping = _TWO_SQRT_5_6 * params[PAIR_BETA]
+    gamma_n = damping * math.sqrt(2.0 * e_eff * sqrt_rd * m_eff)
+    gamma_t = damping * math.sqrt(kt * m_eff)
+
+    vn = vx * nx + vy * ny + vz * nz
+    fn = kn * delta_n - gamma_n * vn
+    if fn < 0.0 and params[PAIR_CLAMP] != 0.0:
+        fn = 0.0
+    fn_abs = abs(fn)
+
+    vtx = vx - vn * nx
+    vty = vy - vn * ny
+    vtz = vz - vn * nz
+    _rotate_onto_plane(shear, nx, ny, nz)
+    shear[0] += vtx * dt
+    shear[1] += vty * dt
+    shear[2] += vtz * dt
+    ftx = -kt * shear[0]
+    fty = -kt * shear[1]
+    ftz = -kt * shear[2]
+    ft_spring = math.sqrt(ftx * ftx + fty * fty + ftz * ftz)
+    ft_limit = params[PAIR_MU_S] * fn_abs
+    if ft_spring > ft_limit:
+        scale = ft_limit / ft_spring
+        ftx *= scale
+        fty *= scale
+        ftz *= scale
+        shear[0] = -ftx / kt
+        shear[1] = -fty / kt
+        shear[2] = -ftz / kt
+    else:
+        ftx -= gamma_t * vtx
+        fty -= gamma_t * vty
+        ftz -= gamma_t * vtz
+
+    mu_r = params[PAIR_MU_R]
+    mx = 0.0
+    my = 0.0
+    mz = 0.0
+    if mu_r > 0.0:
+        wx, wy, wz = w_rel
+        wn = wx * nx + wy * ny + wz * nz
+        kr_dt = 2.25 * kn * mu_r * mu_r * r_roll * r_roll * dt
+        _rotate_onto_plane(roll, nx, ny, nz)
+        roll[0] += kr_dt * (wx - wn * nx)
+        roll[1] += kr_dt * (wy - wn * ny)
+        roll[2] += kr_dt * (wz - wn * nz)
+        roll_mag = math.sqrt(roll[0] * roll[0] + roll[1] * roll[1] + roll[2] * roll[2])
+        roll_limit = mu_r * r_roll * fn_abs
+        if roll_mag > roll_limit:
+            scale = roll_limit / roll_mag
+            roll[0] *= scale
+            roll[1] *= scale
+            roll[2] *= scale
+        mx = -roll[0]
+        my = -roll[1]
+        mz = -roll[2]
+
+    return (fn * nx + ftx, fn * ny + fty, fn * nz + ftz, mx, my, mz)
+
+
+@njit(cache=True)
+def _rotate_onto_plane(vec, nx, ny, nz):
+    """Remove the normal part of history vector `vec` in place, keeping its length."""
+    length2 = vec[0] * vec[0] + vec[1] * vec[1] + vec[2] * vec[2]
+    if length2 == 0.0:
+        return
+    along = vec[0] * nx + vec[1] * ny + vec[2] * nz
+    vec[0] -= along * nx
+    vec[1] -= along * ny
+    vec[2] -= along * nz
+    new2 = vec[0] * vec[0] + vec[1] * vec[1] + vec[2] * vec[2]
+    if new2 > 0.0:
+        scale = math.sqrt(length2 / new2)
+        vec[0] *= scale
+        vec[1] *= scale
+        vec[2] *= scale
