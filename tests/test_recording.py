@@ -1,0 +1,125 @@
+"""Rerun recordings: body tree mirroring the MJCF, decimated particles, forces, plots, phase."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from twin.recording import Recorder, body_paths, record_particle_file, summarise
+
+MJCF = """
+<mujoco model="recorder_test">
+  <asset>
+    <mesh name="tooth" vertex="0 0 0  0.01 0 0  0 0.01 0  0 0 0.01"/>
+  </asset>
+  <worldbody>
+    <geom name="floor" type="plane" size="0.2 0.2 0.01"/>
+    <body name="arm_link" pos="0 0 0.1">
+      <joint name="shoulder_joint" type="hinge" axis="0 0 1"/>
+      <geom name="arm_geom" type="capsule" size="0.01 0.05"/>
+      <body name="tool_link" pos="0.1 0 0">
+        <joint name="spin_joint" type="hinge" axis="1 0 0"/>
+        <geom name="cutter" type="mesh" mesh="tooth"/>
+        <geom name="core" type="cylinder" size="0.0035 0.015"/>
+      </body>
+    </body>
+    <body name="lander" pos="0.5 0 0">
+      <geom name="deck" type="box" size="0.1 0.1 0.02"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+N_STEPS = 12
+PARTICLE_EVERY = 3  # 12 calls -> calls 0, 3, 6, 9 are logged
+MAX_PARTICLES = 40
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rec") / "recording.rrd"
+    model = mujoco.MjModel.from_xml_string(MJCF)
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(0)
+    position = rng.uniform(-0.05, 0.05, (100, 3))
+    with Recorder(path, model, application_id="twin-test", particle_every=PARTICLE_EVERY,
+                  max_particles=MAX_PARTICLES) as rec:
+        for step in range(N_STEPS):
+            data.qvel[:] = [1.0, 20.0]
+            mujoco.mj_step(model, data)
+            t = data.time
+            rec.log_bodies(t, data)
+            rec.log_particles(t, position, np.full(100, 5e-4), rng.normal(size=(100, 3)))
+            rec.log_force(t, "tool_wrench", data.xpos[2], [0.0, 0.0, 1.0], 0.01)
+            rec.log_scalars(t, {"wrist_ft/force_N": [0.1, 0.2, 0.3 * step], "collected_mass": step},
+                            series={"wrist_ft/force_N": ["x", "y", "z"]})
+            rec.log_phase(t, "plunge" if step < 6 else "retract")
+    return path, data.xpos.copy(), data.xmat.copy()
+
+
+def test_body_paths_mirror_mjcf_tree():
+    model = mujoco.MjModel.from_xml_string(MJCF)
+    assert body_paths(model) == ["world", "world/arm_link", "world/arm_link/tool_link",
+                                 "world/lander"]
+
+
+def test_entities_and_frames(recording):
+    path = recording[0]
+    entities = summarise(path)
+    for body in ("world/arm_link", "world/arm_link/tool_link", "world/lander"):
+        assert entities[body]["frames"] == N_STEPS
+    for geom in ("world/floor", "world/arm_link/arm_geom", "world/arm_link/tool_link/cutter",
+                 "world/arm_link/tool_link/core", "world/lander/deck"):
+        assert entities[geom]["static"], geom
+    assert "Mesh3D:vertex_positions" in entities["world/arm_link/tool_link/cutter"]["components"]
+    # decimation: every PARTICLE_EVERY-th call -> N_STEPS / PARTICLE_EVERY frames
+    assert entities["world/particles"]["frames"] == N_STEPS // PARTICLE_EVERY
+    assert entities["world/forces/tool_wrench"]["frames"] == N_STEPS
+    assert entities["plots/wrist_ft/force_N"]["frames"] == N_STEPS
+    assert entities["plots/collected_mass"]["frames"] == N_STEPS
+    # the phase is logged only when it changes
+    assert entities["phase"]["frames"] == 2
+
+
+def _last_transform(path, entity):
+    from rerun.chunk import RrdReader
+
+    for chunk in RrdReader(path).stream():
+        if str(chunk.entity_path) == "/" + entity and not chunk.is_static:
+            batch = chunk.to_record_batch()
+            translation = np.array(batch.column("Transform3D:translation").to_pylist()[-1][0])
+            flat = batch.column("Transform3D:mat3x3").to_pylist()[-1][0]
+            return translation, np.array(flat).reshape(3, 3).T  # Rerun stores column-major
+    raise AssertionError(entity)
+
+
+def test_parent_relative_transforms_compose_to_world_pose(recording):
+    path, xpos, xmat = recording
+    t_arm, r_arm = _last_transform(path, "world/arm_link")
+    t_tool, r_tool = _last_transform(path, "world/arm_link/tool_link")
+    # float32 storage in Rerun: 1e-6 relative is the representable precision
+    np.testing.assert_allclose(t_arm + r_arm @ t_tool, xpos[2], atol=1e-6)
+    np.testing.assert_allclose(r_arm @ r_tool, xmat[2].reshape(3, 3), atol=1e-6)
+
+
+def test_particle_subsample_limits_points(recording):
+    from rerun.chunk import RrdReader
+
+    path = recording[0]
+    counts = []
+    for chunk in RrdReader(path).stream():
+        if str(chunk.entity_path) == "/world/particles":
+            for row in chunk.to_record_batch().column("Points3D:positions").to_pylist():
+                counts.append(len(row))
+    assert counts == [MAX_PARTICLES] * (N_STEPS // PARTICLE_EVERY)
+
+
+def test_record_particle_file(tmp_path):
+    t = np.linspace(0.0, 1e-3, 11)
+    position = np.zeros((11, 5, 3))
+    position[:, :, 2] = t[:, None]
+    npz = tmp_path / "particles.npz"
+    np.savez(npz, t_s=t, position_m=position, velocity_mps=np.ones_like(position))
+    frames = record_particle_file(npz, tmp_path / "r.rrd", "twin-drop", max_frames=4)
+    # 11 frames with at most 4 kept -> stride 3 -> frames 0, 3, 6, 9
+    assert frames == 4
+    assert summarise(tmp_path / "r.rrd")["world/particles"]["frames"] == 4

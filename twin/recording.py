@@ -1,0 +1,328 @@
+"""Rerun recordings of a run: MuJoCo body tree, particles, force arrows, time series and phase.
+
+Everything is logged on the ``sim_time`` timeline (a duration, s) into an ``.rrd`` file:
+
+* ``world/<body>/<child>/...``: one entity per MuJoCo body, mirroring the MJCF body tree, with a
+  transform relative to its parent body every :meth:`Recorder.log_bodies` call; each geom is a
+  static child entity (``world/<body>/<geom>``) holding its mesh or primitive shape;
+* ``world/particles``: points with radii, coloured by speed (or status), decimated: every
+  `particle_every`-th call is logged and at most `max_particles` (a fixed random subsample);
+* ``world/forces/<name>``: arrows (tool wrench, footpad reactions);
+* ``plots/<group>/<series>``: scalar time series (``rr.Scalars``); the blueprint opens one plot per
+  group of :data:`DEFAULT_PLOT_GROUPS` beside the 3-D view;
+* ``phase``: the sample-chain phase as a text log entry whenever it changes.
+
+Recordings are not byte-reproducible; :func:`summarise` reads one back (entities and frames).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+TIMELINE = "sim_time"
+
+#: Plot groups the blueprint shows (entity ``plots/<group>``), in this order.
+DEFAULT_PLOT_GROUPS = (
+    "wrist_ft", "base_ft", "footpad_loads", "margins", "particles_per_region", "collected_mass"
+)
+
+#: Status colours (RGB) indexed by the integer status code of ``dem.status``.
+STATUS_COLOURS = np.array(
+    [[200, 170, 120], [230, 80, 40], [40, 160, 230], [120, 120, 120], [160, 60, 200]], np.uint8
+)
+
+_GREY = (170, 170, 180)
+
+
+def _xyzw(quaternion_wxyz: np.ndarray) -> np.ndarray:
+    """MuJoCo's (w, x, y, z) quaternion as Rerun's (x, y, z, w)."""
+    q = np.asarray(quaternion_wxyz, dtype=np.float64)
+    return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
+
+
+def body_paths(model) -> list[str]:
+    """Entity path of every body of `model`: ``world/<root>/<child>/...`` by MJCF body name.
+
+    Unnamed bodies are called ``body<id>``; body 0 (MuJoCo's world body) is ``world``.
+    """
+    import mujoco
+
+    paths = ["world"]
+    for body in range(1, model.nbody):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body) or f"body{body}"
+        paths.append(f"{paths[model.body_parentid[body]]}/{rr.escape_entity_path_part(name)}")
+    return paths
+
+
+def speed_colours(speed_mps: np.ndarray, vmax_mps: float) -> np.ndarray:
+    """RGB colours (viridis) for speeds from 0 to `vmax_mps` (clipped), shape [n, 3] uint8."""
+    from matplotlib import colormaps
+
+    fraction = np.clip(np.asarray(speed_mps) / vmax_mps, 0.0, 1.0)
+    return (colormaps["viridis"](fraction)[:, :3] * 255).astype(np.uint8)
+
+
+class Recorder:
+    """Writes a run's Rerun recording to `path` (an ``.rrd`` file).
+
+    Args:
+        path: The ``.rrd`` file to write.
+        model: The MuJoCo model whose body tree and geoms are logged (None: particles only).
+        application_id: Rerun application id (one per scenario, e.g. ``twin-<scenario name>``;
+            letters, digits, '-' and '_').
+        particle_every: Log particles on every k-th :meth:`log_particles` call only.
+        max_particles: At most this many particles per frame (a fixed random subsample).
+        speed_max_mps: Speed shown at the top of the colour scale, m/s.
+        plot_groups: Plot groups of the default blueprint (entities ``plots/<group>``).
+        seed: Seed of the particle subsample.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        model=None,
+        *,
+        application_id: str = "enceladus_twin",
+        particle_every: int = 1,
+        max_particles: int = 5000,
+        speed_max_mps: float = 2.0,
+        plot_groups: tuple[str, ...] = DEFAULT_PLOT_GROUPS,
+        seed: int = 0,
+    ):
+        if particle_every < 1 or max_particles < 1:
+            raise ValueError("particle_every and max_particles must be at least 1")
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.model = model
+        self.particle_every = particle_every
+        self.max_particles = max_particles
+        self.speed_max_mps = speed_max_mps
+        self.particle_frames = 0
+        self._particle_calls = 0
+        self._subsample: np.ndarray | None = None
+        self._subsample_n = 0
+        self._rng = np.random.default_rng(seed)
+        self._phase: str | None = None
+        self._series_named: set[str] = set()
+        self.rec = rr.RecordingStream(application_id)
+        self.rec.save(self.path, default_blueprint=self._blueprint(plot_groups))
+        self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        self.paths = body_paths(model) if model is not None else ["world"]
+        if model is not None:
+            self._log_geoms()
+
+    @staticmethod
+    def _blueprint(plot_groups: tuple[str, ...]) -> rrb.Blueprint:
+        plots = [rrb.TimeSeriesView(origin=f"plots/{g}", name=g) for g in plot_groups]
+        return rrb.Blueprint(
+            rrb.Horizontal(
+                rrb.Spatial3DView(origin="world", name="3-D"),
+                rrb.Vertical(*plots, rrb.TextLogView(origin="phase", name="phase")),
+                column_shares=[2, 1],
+            ),
+            collapse_panels=True,
+        )
+
+    def _time(self, time_s: float) -> None:
+        self.rec.set_time(TIMELINE, duration=float(time_s))
+
+    def _log_geoms(self) -> None:
+        """Each geom once (static): its pose in the body frame and its mesh or primitive."""
+        import mujoco
+
+        m = self.model
+        for geom in range(m.ngeom):
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, geom) or f"geom{geom}"
+            entity = f"{self.paths[m.geom_bodyid[geom]]}/{rr.escape_entity_path_part(name)}"
+            shape = self._geom_shape(geom)
+            if shape is None:
+                continue
+            self.rec.log(
+                entity,
+                rr.Transform3D(translation=m.geom_pos[geom], quaternion=_xyzw(m.geom_quat[geom])),
+                static=True,
+            )
+            self.rec.log(entity, shape, static=True)
+
+    def _geom_shape(self, geom: int):
+        import mujoco
+
+        m = self.model
+        kind = m.geom_type[geom]
+        size = m.geom_size[geom]
+        rgba = m.geom_rgba[geom]
+        colour = (rgba[:3] * 255).astype(np.uint8) if rgba[3] > 0 else np.array(_GREY, np.uint8)
+        types = mujoco.mjtGeom
+        if kind == types.mjGEOM_MESH:
+            mesh = m.geom_dataid[geom]
+            v0, nv = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
+            f0, nf = m.mesh_faceadr[mesh], m.mesh_facenum[mesh]
+            return rr.Mesh3D(
+                vertex_positions=m.mesh_vert[v0 : v0 + nv],
+                triangle_indices=m.mesh_face[f0 : f0 + nf],
+                albedo_factor=colour,
+            )
+        if kind == types.mjGEOM_BOX:
+            return rr.Boxes3D(half_sizes=[size], colors=[colour], fill_mode="solid")
+        if kind == types.mjGEOM_SPHERE:
+            return rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=[colour], fill_mode="solid")
+        if kind == types.mjGEOM_ELLIPSOID:
+            return rr.Ellipsoids3D(half_sizes=[size], colors=[colour], fill_mode="solid")
+        if kind == types.mjGEOM_CYLINDER:
+            return rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=[colour],
+                                  fill_mode="solid")
+        if kind == types.mjGEOM_CAPSULE:
+            return rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]],
+                                 translations=[[0, 0, -size[1]]], colors=[colour])
+        if kind == types.mjGEOM_PLANE:
+            half = [size[0] or 0.5, size[1] or 0.5, 0.0]
+            return rr.Boxes3D(half_sizes=[half], colors=[colour])
+        return None
+
+    def log_bodies(self, time_s: float, data) -> None:
+        """Transforms of every body relative to its parent, from MuJoCo `data` (after mj_kinematics)."""
+        self._time(time_s)
+        m = self.model
+        for body in range(1, m.nbody):
+            parent = m.body_parentid[body]
+            rot_parent = data.xmat[parent].reshape(3, 3)
+            rot_local = rot_parent.T @ data.xmat[body].reshape(3, 3)
+            translation = rot_parent.T @ (data.xpos[body] - data.xpos[parent])
+            self.rec.log(self.paths[body], rr.Transform3D(translation=translation, mat3x3=rot_local))
+
+    def log_particles(
+        self,
+        time_s: float,
+        position_m: np.ndarray,
+        radius_m: np.ndarray,
+        velocity_mps: np.ndarray | None = None,
+        status: np.ndarray | None = None,
+    ) -> bool:
+        """Particles as points: `position_m` [n, 3], `radius_m` [n], optional `velocity_mps` [n, 3]
+        (colour by speed) or `status` [n] int (colour by status). Returns whether it was logged."""
+        call = self._particle_calls
+        self._particle_calls += 1
+        if call % self.particle_every:
+            return False
+        n = len(position_m)
+        if n > self.max_particles:
+            if self._subsample_n != n:
+                pick = self._rng.choice(n, self.max_particles, replace=False)
+                self._subsample, self._subsample_n = np.sort(pick), n
+            pick = self._subsample
+        else:
+            pick = slice(None)
+        if velocity_mps is not None:
+            colours = speed_colours(np.linalg.norm(velocity_mps[pick], axis=1), self.speed_max_mps)
+        elif status is not None:
+            colours = STATUS_COLOURS[np.asarray(status[pick], dtype=np.int64) % len(STATUS_COLOURS)]
+        else:
+            colours = None
+        self._time(time_s)
+        self.rec.log(
+            "world/particles",
+            rr.Points3D(position_m[pick], radii=radius_m[pick], colors=colours),
+        )
+        self.particle_frames += 1
+        return True
+
+    def log_force(
+        self, time_s: float, name: str, point_m: np.ndarray, force_N: np.ndarray, scale_m_per_N: float
+    ) -> None:
+        """An arrow ``world/forces/<name>`` from `point_m` along `force_N` x `scale_m_per_N`."""
+        self._time(time_s)
+        self.rec.log(
+            f"world/forces/{name}",
+            rr.Arrows3D(origins=np.atleast_2d(point_m),
+                        vectors=np.atleast_2d(force_N) * scale_m_per_N),
+        )
+
+    def log_scalars(self, time_s: float, values: Mapping[str, float | np.ndarray],
+                    series: Mapping[str, list[str]] | None = None) -> None:
+        """Scalar time series: ``values["wrist_ft/force_N"] = [fx, fy, fz]`` -> ``plots/wrist_ft/force_N``.
+
+        `series` names the components of a multi-valued entry once (``["x", "y", "z"]``).
+        """
+        self._time(time_s)
+        for key, value in values.items():
+            entity = f"plots/{key}"
+            if entity not in self._series_named and series and key in series:
+                self.rec.log(entity, rr.SeriesLines(names=series[key]), static=True)
+                self._series_named.add(entity)
+            self.rec.log(entity, rr.Scalars(np.atleast_1d(np.asarray(value, dtype=np.float64))))
+
+    def log_phase(self, time_s: float, phase: str) -> None:
+        """The sample-chain phase as a text entry at ``phase``, only when it changes."""
+        if phase == self._phase:
+            return
+        self._phase = phase
+        self._time(time_s)
+        self.rec.log("phase", rr.TextLog(phase))
+
+    def close(self) -> None:
+        """Flush everything to the file and close it."""
+        if self.rec is not None:
+            self.rec.flush()
+            self.rec.disconnect()
+            self.rec = None
+
+    def __enter__(self) -> Recorder:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def record_particle_file(
+    npz_path: str | Path,
+    rrd_path: str | Path,
+    application_id: str,
+    particle_every: int = 1,
+    max_particles: int = 5000,
+    max_frames: int = 200,
+) -> int:
+    """Record a DEM run's ``particles.npz`` (t_s[T], position_m[T,N,3], velocity_mps, status).
+
+    Frames are decimated to at most `max_frames` (on top of `particle_every`); radii come from
+    ``radius_m[N]`` if the file has it, else 0.5 mm. Returns the number of particle frames logged.
+    """
+    with np.load(npz_path) as data:
+        times = data["t_s"]
+        stride = max(1, int(np.ceil(len(times) / max_frames)))
+        position = data["position_m"]
+        velocity = data["velocity_mps"] if "velocity_mps" in data.files else None
+        radius = data["radius_m"] if "radius_m" in data.files else np.full(position.shape[1], 5e-4)
+        with Recorder(rrd_path, None, application_id=application_id,
+                      particle_every=particle_every, max_particles=max_particles) as rec:
+            for frame in range(0, len(times), stride):
+                rec.log_particles(times[frame], position[frame], radius,
+                                  None if velocity is None else velocity[frame])
+            return rec.particle_frames
+
+
+def summarise(path: str | Path) -> dict[str, dict]:
+    """What a recording holds: entity path -> ``{"static": bool, "frames": n, "components": [...]}``.
+
+    `frames` counts the distinct ``sim_time`` values at which the entity was logged.
+    """
+    from rerun.chunk import RrdReader
+
+    entities: dict[str, dict] = {}
+    times: dict[str, set] = {}
+    for chunk in RrdReader(path).stream():
+        entity = str(chunk.entity_path).lstrip("/")
+        batch = chunk.to_record_batch()
+        info = entities.setdefault(entity, {"static": True, "frames": 0, "components": set()})
+        info["components"].update(n for n in batch.schema.names if ":" in n)
+        if TIMELINE in batch.schema.names:
+            info["static"] = False
+            times.setdefault(entity, set()).update(batch.column(TIMELINE).to_pylist())
+    for entity, info in entities.items():
+        info["frames"] = len(times.get(entity, ()))
+        info["components"] = sorted(info["components"])
+    return entities
