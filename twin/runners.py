@@ -18,7 +18,7 @@ log = logging.getLogger("twin.run")
 #: Where each kind's runner lives (first importable one wins): ``"module:function"``.
 RUNNERS: dict[str, tuple[str, ...]] = {
     "dem": ("dem.output:run_dem_scenario",),
-    "mistral": ("twin.mistral:run_mistral", "twin.mistral_envelope:run_mistral"),
+    "mistral": ("twin.mistral_run:run_mistral",),
     "twin": ("twin.coupling:run_twin_scenario",),
     "sweep": ("twin.sweep:run_sweep_scenario",),
 }
@@ -68,10 +68,11 @@ def run_scenario(
         "scenario": scenario,
         "out_dir": run_dir.path,
         "seed": seed,
-        "overrides": list(overrides),
+        "overrides": [],  # already applied to scenario.raw
         "as_json": as_json,
     }
-    with Progress(duration_s(scenario), scenario.name, enabled=show_progress) as progress:
+    duration = duration_s(scenario)
+    with Progress(duration, scenario.name, enabled=show_progress and duration > 0) as progress:
         with Checkpointer(run_dir.file(CHECKPOINT_DIR), checkpoint_interval_s) as checkpointer:
             available.update(progress=progress, checkpointer=checkpointer)
             results = run(**_accepted(run, available))

@@ -31,20 +31,18 @@ from dem.schema import apply_override, block, dump, load, load_yaml_file, spec
 
 KINDS = ("mistral", "dem", "twin", "sweep")
 
-#: The blocks each kind allows: top-level key -> ``"module:Class"`` of its schema (a @block).
-#: A key marked required must be present.
+#: Kinds assembled here from blocks: top-level key -> (``"module:Class"`` of its @block schema,
+#: whether the block is required).
 KIND_BLOCKS: dict[str, dict[str, tuple[str, bool]]] = {
     "dem": {"dem": ("dem.config:DemConfig", True), "output": ("dem.config:OutputConfig", False)},
-    "mistral": {},  # filled from twin.mistral_config.MISTRAL_BLOCKS when it lands
-    "twin": {},  # filled from the coupling helper's config when it lands
     "sweep": {"sweep": ("twin.sweep_config:SweepConfig", True)},
 }
 
-#: For kinds whose blocks are declared by the owning module: ``"module:ATTRIBUTE"`` of a
-#: mapping ``key -> (class, required)``.
-KIND_BLOCK_TABLES = {
-    "mistral": "twin.mistral_config:MISTRAL_BLOCKS",
-    "twin": "twin.twin_config:TWIN_BLOCKS",
+#: Kinds whose owning module validates the whole mapping: ``"module:function"`` taking the raw
+#: scenario and returning its loaded config (raising InputError).
+KIND_LOADERS: dict[str, str] = {
+    "mistral": "twin.mistral_config:load_scenario",
+    "twin": "twin.twin_config:load_scenario",
 }
 
 #: Where ``twin list`` and scenario names look.
@@ -74,10 +72,14 @@ class Header:
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """A validated scenario: its header, its loaded blocks and the raw mapping they came from."""
+    """A validated scenario: its header, its loaded config and the raw mapping it came from.
+
+    `config` maps block keys to loaded blocks for block-assembled kinds (``dem``, ``sweep``) and
+    is the owning module's loaded object for whole-scenario kinds (``mistral``, ``twin``).
+    """
 
     header: Header
-    blocks: dict[str, Any]
+    config: Any
     raw: dict
 
     @property
@@ -88,6 +90,15 @@ class Scenario:
     def name(self) -> str:
         return self.header.name
 
+    @property
+    def blocks(self) -> dict[str, Any]:
+        """Loaded blocks by key (for whole-scenario kinds: the config's fields)."""
+        if isinstance(self.config, dict):
+            return self.config
+        if dataclasses.is_dataclass(self.config):
+            return {f.name: getattr(self.config, f.name) for f in dataclasses.fields(self.config)}
+        return {}
+
     def resolved(self) -> dict:
         """The scenario with every default filled in (what actually runs), as plain data."""
         out = dump(self.header)
@@ -96,6 +107,7 @@ class Scenario:
 
 
 def _import(target: str) -> Any:
+    """``"module:attribute"`` imported; LookupError(name) if the module or attribute is absent."""
     module_name, _, attr = target.partition(":")
     try:
         module = importlib.import_module(module_name)
@@ -110,18 +122,11 @@ def _import(target: str) -> Any:
 
 def block_classes(kind: str) -> dict[str, tuple[type, bool]]:
     """The schema classes of `kind`'s blocks: key -> (class, required); NotAvailable if missing."""
-    table = dict(KIND_BLOCKS[kind])
     try:
-        if kind in KIND_BLOCK_TABLES:
-            table.update(_import(KIND_BLOCK_TABLES[kind]))
-        classes = {}
-        for key, (target, required) in table.items():
-            classes[key] = (_import(target) if isinstance(target, str) else target, required)
+        return {key: (_import(target), required) for key, (target, required)
+                in KIND_BLOCKS[kind].items()}
     except LookupError as exc:
         raise NotAvailable(kind, str(exc.args[0])) from None
-    if not classes:
-        raise NotAvailable(kind, KIND_BLOCK_TABLES.get(kind, "its schema"))
-    return classes
 
 
 def validate(raw: dict) -> Scenario:
@@ -130,6 +135,12 @@ def validate(raw: dict) -> Scenario:
         raise InputError("", "a scenario is a mapping of keys at the top level")
     header_names = [f.name for f in dataclasses.fields(Header)]
     header = load(Header, {k: v for k, v in raw.items() if k in header_names})
+    if header.kind in KIND_LOADERS:
+        try:
+            loader = _import(KIND_LOADERS[header.kind])
+        except LookupError as exc:
+            raise NotAvailable(header.kind, str(exc.args[0])) from None
+        return Scenario(header, loader(raw), raw)
     classes = block_classes(header.kind)
     allowed = header_names + list(classes)
     for key in raw:
