@@ -44,6 +44,7 @@ import trimesh
 from numba import njit, prange
 
 from dem import mesh_geometry as mg
+from dem.contact import contact_force
 from dem.errors import InputError
 
 N_SLOTS = 4
@@ -128,26 +129,12 @@ def particle_contacts(
     return n
 
 
-@njit(cache=True)
-def _law_placeholder(overlap, nx, ny, nz, lever, vrx, vry, vrz, wrx, wry, wrz, r_eff, m_eff,
-                     params, sx, sy, sz, dt):
-    """TEMPORARY stand-in until dem.contact lands (Hertz normal only, no tangential)."""
-    e_star = params[0]
-    beta = params[2]
-    sq = math.sqrt(r_eff * overlap)
-    kn = 4.0 / 3.0 * e_star * sq
-    gn = 2.0 * math.sqrt(5.0 / 6.0) * beta * math.sqrt(2.0 * e_star * sq * m_eff)
-    vn = vrx * nx + vry * ny + vrz * nz
-    fn = max(kn * overlap - gn * vn, 0.0)
-    return fn * nx, fn * ny, fn * nz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-
-
 @njit(cache=True, parallel=True)
 def _mesh_forces(
     position, velocity, omega, radius, mass, material_id,
     rot, origin, v_origin, omega_wall, center_w, bound_radius, wall_material, pair_params, dt,
     vertices, faces, normals, grid_origin, cell_m, dims, cell_start, cell_faces, tol, max_bin,
-    hist_count, hist_normal, hist_disp, force_out, torque_out, partial,
+    hist_count, hist_normal, hist_shear, hist_roll, force_out, torque_out, partial,
 ):
     """Add the mesh's contact forces to the particles; per-chunk reaction wrench in `partial`.
 
@@ -165,8 +152,14 @@ def _mesh_forces(
         keep = np.empty(max_bin, dtype=np.bool_)
         claimed = np.empty(N_SLOTS, dtype=np.bool_)
         new_normal = np.empty((N_SLOTS, 3))
-        new_disp = np.empty((N_SLOTS, 3))
+        new_shear = np.empty((N_SLOTS, 3))
+        new_roll = np.empty((N_SLOTS, 3))
         pb = np.empty(3)
+        normal = np.empty(3)
+        v_rel = np.empty(3)
+        w_rel = np.empty(3)
+        shear = np.empty(3)
+        roll = np.empty(3)
         wf = np.zeros(6)
         for i in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
             r = radius[i]
@@ -177,7 +170,8 @@ def _mesh_forces(
                 if hist_count[i] > 0:
                     hist_count[i] = 0
                     hist_normal[i, :, :] = 0.0
-                    hist_disp[i, :, :] = 0.0
+                    hist_shear[i, :, :] = 0.0
+                    hist_roll[i, :, :] = 0.0
                 continue
             px = position[i, 0] - origin[0]
             py = position[i, 1] - origin[1]
@@ -216,37 +210,36 @@ def _mesh_forces(
                     if cos > best:
                         best = cos
                         slot = s
-                sbx = sby = sbz = 0.0
-                if slot >= 0:
-                    sbx, sby, sbz = hist_disp[i, slot, 0], hist_disp[i, slot, 1], hist_disp[i, slot, 2]
-                # World frame normal, shear history and contact point.
-                nx = rot[0, 0] * nbx + rot[0, 1] * nby + rot[0, 2] * nbz
-                ny = rot[1, 0] * nbx + rot[1, 1] * nby + rot[1, 2] * nbz
-                nz = rot[2, 0] * nbx + rot[2, 1] * nby + rot[2, 2] * nbz
-                sx = rot[0, 0] * sbx + rot[0, 1] * sby + rot[0, 2] * sbz
-                sy = rot[1, 0] * sbx + rot[1, 1] * sby + rot[1, 2] * sbz
-                sz = rot[2, 0] * sbx + rot[2, 1] * sby + rot[2, 2] * sbz
-                overlap = r - d
-                # Contact point: the wall's closest point (moment arm r - overlap from the centre).
-                lever = r - overlap
-                cx = position[i, 0] - lever * nx
-                cy = position[i, 1] - lever * ny
-                cz = position[i, 2] - lever * nz
-                # Velocity of the particle's material point at c minus the wall's: rigid motion
-                # v_wall(c) = v_origin + ω_wall × (c - origin).
-                ax, ay, az = -lever * nx, -lever * ny, -lever * nz
-                rx, ry, rz = cx - origin[0], cy - origin[1], cz - origin[2]
-                vrx = (velocity[i, 0] + omega[i, 1] * az - omega[i, 2] * ay
-                       - v_origin[0] - (omega_wall[1] * rz - omega_wall[2] * ry))
-                vry = (velocity[i, 1] + omega[i, 2] * ax - omega[i, 0] * az
-                       - v_origin[1] - (omega_wall[2] * rx - omega_wall[0] * rz))
-                vrz = (velocity[i, 2] + omega[i, 0] * ay - omega[i, 1] * ax
-                       - v_origin[2] - (omega_wall[0] * ry - omega_wall[1] * rx))
-                fx, fy, fz, tx, ty, tz, sx, sy, sz = _law_placeholder(
-                    overlap, nx, ny, nz, lever, vrx, vry, vrz,
-                    omega[i, 0] - omega_wall[0], omega[i, 1] - omega_wall[1],
-                    omega[i, 2] - omega_wall[2], r, mass[i], params, sx, sy, sz, dt,
+                # World frame normal and history (stored in the mesh frame, zero if new).
+                for a in range(3):
+                    normal[a] = rot[a, 0] * nbx + rot[a, 1] * nby + rot[a, 2] * nbz
+                    shear[a] = 0.0
+                    roll[a] = 0.0
+                    if slot >= 0:
+                        for b in range(3):
+                            shear[a] += rot[a, b] * hist_shear[i, slot, b]
+                            roll[a] += rot[a, b] * hist_roll[i, slot, b]
+                # Particle material point at c = x_i - R_i n against the wall's rigid motion
+                # v_wall(c) = v_origin + Ω × (c - origin) (dem.contact conventions).
+                nx, ny, nz = normal[0], normal[1], normal[2]
+                rx = position[i, 0] - r * nx - origin[0]
+                ry = position[i, 1] - r * ny - origin[1]
+                rz = position[i, 2] - r * nz - origin[2]
+                v_rel[0] = (velocity[i, 0] - r * (omega[i, 1] * nz - omega[i, 2] * ny)
+                            - v_origin[0] - (omega_wall[1] * rz - omega_wall[2] * ry))
+                v_rel[1] = (velocity[i, 1] - r * (omega[i, 2] * nx - omega[i, 0] * nz)
+                            - v_origin[1] - (omega_wall[2] * rx - omega_wall[0] * rz))
+                v_rel[2] = (velocity[i, 2] - r * (omega[i, 0] * ny - omega[i, 1] * nx)
+                            - v_origin[2] - (omega_wall[0] * ry - omega_wall[1] * rx))
+                for a in range(3):
+                    w_rel[a] = omega[i, a] - omega_wall[a]
+                fx, fy, fz, mx, my, mz = contact_force(
+                    r - d, normal, v_rel, w_rel, r, mass[i], r, params, shear, roll, dt
                 )
+                # Torque about the centre: -R_i n × F plus the rolling torque.
+                tx = -r * (ny * fz - nz * fy) + mx
+                ty = -r * (nz * fx - nx * fz) + my
+                tz = -r * (nx * fy - ny * fx) + mz
                 fxi += fx
                 fyi += fy
                 fzi += fz
@@ -264,12 +257,16 @@ def _mesh_forces(
                     claimed[slot] = True
                     new_normal[slot, 0], new_normal[slot, 1], new_normal[slot, 2] = nbx, nby, nbz
                     for a in range(3):
-                        new_disp[slot, a] = rot[0, a] * sx + rot[1, a] * sy + rot[2, a] * sz
+                        new_shear[slot, a] = (rot[0, a] * shear[0] + rot[1, a] * shear[1]
+                                              + rot[2, a] * shear[2])
+                        new_roll[slot, a] = (rot[0, a] * roll[0] + rot[1, a] * roll[1]
+                                             + rot[2, a] * roll[2])
                     n_new += 1
             for s in range(N_SLOTS):
                 for a in range(3):
                     hist_normal[i, s, a] = new_normal[s, a] if claimed[s] else 0.0
-                    hist_disp[i, s, a] = new_disp[s, a] if claimed[s] else 0.0
+                    hist_shear[i, s, a] = new_shear[s, a] if claimed[s] else 0.0
+                    hist_roll[i, s, a] = new_roll[s, a] if claimed[s] else 0.0
             hist_count[i] = n_new
             force_out[i, 0] += fxi
             force_out[i, 1] += fyi
@@ -279,7 +276,6 @@ def _mesh_forces(
             torque_out[i, 2] += tzi
             # Reaction on the mesh; angular momentum about the mesh origin is conserved:
             # τ_mesh = -((x_i - origin) × F_i + τ_i), whatever contact point the law used.
-            px, py, pz = position[i, 0] - origin[0], position[i, 1] - origin[1], position[i, 2] - origin[2]
             wf[0] -= fxi
             wf[1] -= fyi
             wf[2] -= fzi
@@ -400,7 +396,8 @@ class MeshWall:
         if self._history_size != n_particles:
             self.history_count = np.zeros(n_particles, dtype=np.int64)
             self.history_normal = np.zeros((n_particles, N_SLOTS, 3))
-            self.history_disp_m = np.zeros((n_particles, N_SLOTS, 3))
+            self.history_shear_m = np.zeros((n_particles, N_SLOTS, 3))
+            self.history_roll_Nm = np.zeros((n_particles, N_SLOTS, 3))
             self._history_size = n_particles
 
     def add_forces(self, position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
@@ -434,7 +431,7 @@ class MeshWall:
             self.angular_velocity_radps, center_w, self.bound_radius_m, self.material_id,
             pair_params, dt_s, self.vertices_m, self.faces, self.face_normals, origin, cell, dims,
             start, listed, self._tol, self._max_bin, self.history_count, self.history_normal,
-            self.history_disp_m, force_N, torque_Nm, partial,
+            self.history_shear_m, self.history_roll_Nm, force_N, torque_Nm, partial,
         )
         wrench = np.zeros(6)
         for c in range(n_chunks):  # fixed order: same sum on any number of threads
@@ -481,7 +478,8 @@ class MeshWall:
             "twist": np.concatenate([self.linear_velocity_mps, self.angular_velocity_radps]),
             "history_count": self.history_count.copy(),
             "history_normal": self.history_normal.copy(),
-            "history_disp_m": self.history_disp_m.copy(),
+            "history_shear_m": self.history_shear_m.copy(),
+            "history_roll_Nm": self.history_roll_Nm.copy(),
         }
 
     def restore(self, data: dict[str, np.ndarray]) -> None:
@@ -492,5 +490,6 @@ class MeshWall:
         self.rotation = mg.rotation_matrix(self.quaternion_wxyz)
         self.history_count = np.array(data["history_count"])
         self.history_normal = np.array(data["history_normal"])
-        self.history_disp_m = np.array(data["history_disp_m"])
+        self.history_shear_m = np.array(data["history_shear_m"])
+        self.history_roll_Nm = np.array(data["history_roll_Nm"])
         self._history_size = len(self.history_count)
