@@ -1,0 +1,289 @@
+"""Seeded, settled particle beds (table 4.5: 75 × 75 × 30 mm of 1 mm spheres), cached on disk.
+
+A bed is made in two stages, both deterministic for a given seed:
+
+1. *Pour*: random sequential insertion of non-overlapping spheres into a column over the
+   footprint, at the loose insertion packing ``insert_packing`` (0.30, below the 0.38 jamming
+   limit of random sequential addition, so insertion never stalls); the column is
+   ``n V_p / (insert_packing A')`` tall (A': the footprint less a radius at each wall), about
+   twice the bed.
+2. *Settle*: the core :class:`dem.simulation.Simulation` lets the column fall under gravity into
+   the box (floor and four side walls) until the kinetic energy per particle drops below
+   ``settle_speed_mps`` worth (``½ m v²``) or ``max_settle_s`` is reached.
+
+The particle count is ``round(φ0 L W H / V_p)`` with φ0 = 187500 V_p / (75·75·30 mm³) = 0.5818,
+the packing of the dissertation's bed, so the default parameters give exactly 187,500 particles.
+``scale`` multiplies the count and shrinks the footprint by √scale (height and particle size kept,
+so the bed keeps its depth and its grain): ``scale = 20000/187500`` gives a 24.5 mm square bed.
+
+Settled beds of monodisperse frictional spheres poured under gravity reach random loose to
+random close packing, φ ≈ 0.55–0.64 (Onoda & Liniger 1990; Scott 1960); the side walls of a
+small box lower it a little (the first layer at a flat wall packs at ~0.5).
+
+The result is cached as ``cache/beds/<sha256 of the parameters>.npz`` (``position_m[N,3]``,
+``radius_m[N]``, ``material[N]`` (names), ``box_m`` = [xmin, xmax, ymin, ymax, zmin]), the file
+format that ``particles: {file: ...}`` and ``twin bench dem --bed`` read.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from dem.schema import block, dump, spec
+
+PACKING_TABLE_4_5 = 187_500 * math.pi / 6 * 1e-9 / (0.075 * 0.075 * 0.030)
+"""Packing fraction of the dissertation's bed: 187,500 spheres of 1 mm in 75 × 75 × 30 mm."""
+
+DEFAULT_CACHE_DIR = Path(__file__).resolve().parent.parent / "cache" / "beds"
+
+TABLE_4_16_MATERIALS = {
+    "particle": {"youngs_modulus_Pa": 1.0e8, "poisson_ratio": 0.35, "density_kgm3": 3000.0},
+    "al6061": {"youngs_modulus_Pa": 6.89e10, "poisson_ratio": 0.33, "density_kgm3": 2700.0},
+}
+TABLE_4_16_PAIRS = [
+    {"materials": ["particle", "particle"], "restitution": 0.5, "static_friction": 0.5,
+     "rolling_friction": 0.005},
+    {"materials": ["particle", "al6061"], "restitution": 0.5, "static_friction": 0.5,
+     "rolling_friction": 0.005},
+]
+"""Table 4.16 particle and particle–tool values (box walls of Al 6061-T6, table 4.30)."""
+
+
+@block
+class BedConfig:
+    """The ``particles: bed:`` block: a settled bed of monodisperse spheres in an open box."""
+
+    length_m: float = spec("bed footprint along x at scale 1", unit="m", default=0.075, gt=0)
+    width_m: float = spec("bed footprint along y at scale 1", unit="m", default=0.075, gt=0)
+    height_m: float = spec("nominal bed height (sets the count)", unit="m", default=0.030, gt=0)
+    radius_m: float = spec("particle radius", unit="m", default=0.0005, gt=0)
+    material: str = spec("particle material name", default="particle")
+    wall_material: str = spec("material of the floor and side walls", default="al6061")
+    scale: float = spec("particle-count factor (footprint scales by its square root)",
+                        default=1.0, gt=0, le=1.0e3)
+    origin_m: tuple[float, float, float] = spec(
+        "centre of the box floor", unit="m", default=(0.0, 0.0, 0.0))
+    seed: int = spec("random seed of the insertion", default=0, ge=0)
+    insert_packing: float = spec("packing fraction of the poured column", default=0.30,
+                                 gt=0, le=0.35)
+    settle_speed_mps: float = spec("settled when the rms speed falls below this", unit="m/s",
+                                   default=0.005, gt=0)
+    max_settle_s: float = spec("give up settling after this time", unit="s", default=1.0, gt=0)
+
+    @property
+    def footprint_m(self) -> tuple[float, float]:
+        root = math.sqrt(self.scale)
+        return self.length_m * root, self.width_m * root
+
+    @property
+    def n_particles(self) -> int:
+        length, width = self.footprint_m
+        volume = 4.0 / 3.0 * math.pi * self.radius_m**3
+        return max(1, round(PACKING_TABLE_4_5 * length * width * self.height_m / volume))
+
+    @property
+    def box_m(self) -> np.ndarray:
+        """[xmin, xmax, ymin, ymax, zmin] of the open box."""
+        length, width = self.footprint_m
+        x, y, z = self.origin_m
+        return np.array([x - length / 2, x + length / 2, y - width / 2, y + width / 2, z])
+
+
+def pour(config: BedConfig) -> np.ndarray:
+    """Random non-overlapping centres filling a column over the footprint (stage 1).
+
+    Returns:
+        ``[n, 3]`` positions, m, sorted bottom-up, each at least a radius from the walls and floor.
+    """
+    n = config.n_particles
+    r = config.radius_m
+    length, width = config.footprint_m
+    inner_m2 = max(length - 2.0 * r, 0.0) * max(width - 2.0 * r, 0.0)  # where centres may go
+    column_m = n * 4.0 / 3.0 * math.pi * r**3 / (config.insert_packing * max(inner_m2, 1e-30))
+    lo = config.box_m[[0, 2, 4]] + r
+    hi = np.array([config.box_m[1] - r, config.box_m[3] - r, config.box_m[4] + column_m + r])
+    if np.any(hi <= lo):
+        raise ValueError(f"a footprint of {length} x {width} m cannot hold spheres of radius {r} m")
+    rng = np.random.default_rng(config.seed)
+    out = np.empty((n, 3))
+    cells = np.maximum(((hi - lo) / (2.0 * r)).astype(np.int64), 1)
+    grid = np.full((*cells, 8), -1, np.int64)  # a cell of side < 2d holds at most 8 centres
+    placed = 0
+    for _ in range(40):
+        placed = _insert(lo, hi, 2.0 * r, rng.random((4 * n, 3)), out, placed, grid)
+        if placed == n:
+            break
+    if placed < n:
+        raise ValueError(f"random insertion placed {placed} of {n} spheres; lower insert_packing")
+    return out[np.argsort(out[:, 2], kind="stable")]
+
+
+@njit(cache=True)
+def _insert(lo, hi, diameter, candidates, out, placed, grid):
+    """Random sequential addition of `candidates` (unit cube) with a cell grid; returns the count.
+
+    ``grid[cx, cy, cz, slot]`` holds the indices in `out` of the centres in each cell (-1: free).
+    """
+    cells = np.array(grid.shape[:3])
+    capacity = grid.shape[3]
+    for c in range(candidates.shape[0]):
+        if placed == out.shape[0]:
+            break
+        p = lo + candidates[c] * (hi - lo)
+        cell = np.minimum(((p - lo) / (hi - lo) * cells).astype(np.int64), cells - 1)
+        free = True
+        for a in range(max(cell[0] - 1, 0), min(cell[0] + 2, cells[0])):
+            for b in range(max(cell[1] - 1, 0), min(cell[1] + 2, cells[1])):
+                for k in range(max(cell[2] - 1, 0), min(cell[2] + 2, cells[2])):
+                    for s in range(capacity):
+                        j = grid[a, b, k, s]
+                        if j < 0:
+                            break
+                        d2 = ((out[j] - p) ** 2).sum()
+                        if d2 < diameter * diameter:
+                            free = False
+        slot = 0
+        while free and slot < capacity and grid[cell[0], cell[1], cell[2], slot] >= 0:
+            slot += 1
+        if not free or slot == capacity:
+            continue
+        grid[cell[0], cell[1], cell[2], slot] = placed
+        out[placed] = p
+        placed += 1
+    return placed
+
+
+def bed_height_m(position_m: np.ndarray, radius_m: np.ndarray, box_m, cell_m: float) -> float:
+    """Bed surface height above the floor: mean over footprint cells of the highest sphere top.
+
+    The footprint is cut into square cells of side ``cell_m`` (about 3 diameters: small enough to
+    follow the surface, large enough that every cell holds a top sphere); the top of each cell
+    is ``max(z + R) - zmin`` and the height is their mean.
+    """
+    xmin, xmax, ymin, ymax, zmin = box_m
+    nx = max(1, int((xmax - xmin) / cell_m))
+    ny = max(1, int((ymax - ymin) / cell_m))
+    ix = np.clip(((position_m[:, 0] - xmin) / (xmax - xmin) * nx).astype(int), 0, nx - 1)
+    iy = np.clip(((position_m[:, 1] - ymin) / (ymax - ymin) * ny).astype(int), 0, ny - 1)
+    top = np.full(nx * ny, -np.inf)
+    np.maximum.at(top, ix * ny + iy, position_m[:, 2] + radius_m)
+    return float(np.mean(top[np.isfinite(top)]) - zmin)
+
+
+def packing_fraction(position_m: np.ndarray, radius_m: np.ndarray, box_m, cell_m: float) -> float:
+    """Solid fraction of the bed: total sphere volume over footprint × :func:`bed_height_m`."""
+    xmin, xmax, ymin, ymax, _ = box_m
+    height = bed_height_m(position_m, radius_m, box_m, cell_m)
+    return float(4.0 / 3.0 * math.pi * np.sum(radius_m**3) / ((xmax - xmin) * (ymax - ymin) * height))
+
+
+def box_walls(box_m, material: str) -> list[dict]:
+    """The floor and four side walls of ``box_m`` as ``dem.walls`` plane entries (normals inward)."""
+    xmin, xmax, ymin, ymax, zmin = (float(v) for v in box_m)
+    planes = [((0.0, 0.0, zmin), (0.0, 0.0, 1.0)), ((xmin, 0.0, 0.0), (1.0, 0.0, 0.0)),
+              ((xmax, 0.0, 0.0), (-1.0, 0.0, 0.0)), ((0.0, ymin, 0.0), (0.0, 1.0, 0.0)),
+              ((0.0, ymax, 0.0), (0.0, -1.0, 0.0))]
+    return [{"type": "plane", "point_m": list(p), "normal": list(n), "material": material}
+            for p, n in planes]
+
+
+def cache_key(config: BedConfig, dem_block: dict) -> str:
+    """sha256 of the bed parameters and the physics that settles it."""
+    text = json.dumps({"bed": dump(config), "dem": dem_block}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def settle_block(config: BedConfig, position_m: np.ndarray, particles_file: str,
+                 materials: dict | None = None, pairs: list | None = None,
+                 gravity_mps2=(0.0, 0.0, -9.81)) -> dict:
+    """The ``dem:`` block that lets the poured column `position_m` (saved to `particles_file`)
+    settle in its box; materials and pairs default to table 4.16."""
+    radius = np.full(len(position_m), config.radius_m)
+    np.savez(particles_file, position_m=position_m, radius_m=radius,
+             material=np.full(len(position_m), config.material))
+    return {
+        "gravity_mps2": list(gravity_mps2),
+        "restitution_mode": "exact",
+        "materials": materials or TABLE_4_16_MATERIALS,
+        "pairs": pairs or TABLE_4_16_PAIRS,
+        "particles": {"file": str(particles_file)},
+        "walls": box_walls(config.box_m, config.wall_material),
+    }
+
+
+def kinetic_energy_J(state) -> float:
+    """Translational plus rotational kinetic energy of all particles, J."""
+    return float(0.5 * np.sum(state.mass_kg * np.sum(state.velocity_mps**2, axis=1))
+                 + 0.5 * np.sum(state.inertia_kgm2 * np.sum(state.angular_velocity_radps**2,
+                                                            axis=1)))
+
+
+def settle(sim, config: BedConfig, check_every_s: float = 0.005) -> float:
+    """Step `sim` until the rms speed (from the kinetic energy) is below ``settle_speed_mps``
+    after at least the free-fall time of the column; returns the simulated time, s."""
+    state = sim.state
+    column_m = float(np.max(state.position_m[:, 2]) - config.box_m[4])
+    fall_s = math.sqrt(2.0 * column_m / 9.81)
+    threshold_J = 0.5 * float(np.sum(state.mass_kg)) * config.settle_speed_mps**2
+    chunk = max(1, round(check_every_s / sim.dt_s))
+    while sim.time_s < config.max_settle_s:
+        sim.step(chunk)
+        if sim.time_s >= fall_s and kinetic_energy_J(sim.state) < threshold_J:
+            break
+    return sim.time_s
+
+
+def make_bed(config: BedConfig | None = None, materials: dict | None = None,
+             pairs: list | None = None, cache_dir: Path | str | None = DEFAULT_CACHE_DIR,
+             seed: int | None = None) -> dict[str, np.ndarray]:
+    """A settled bed: pour, settle with the core solver, cache (see the module docstring).
+
+    Args:
+        config: bed parameters (default: table 4.5, 187,500 spheres of 1 mm).
+        materials, pairs: ``dem.materials`` / ``dem.pairs`` entries for the settling run, which
+            must define ``config.material`` and ``config.wall_material`` (default: table 4.16).
+        cache_dir: where settled beds are kept (None: no cache).
+        seed: overrides ``config.seed``.
+
+    Returns:
+        ``{"position_m": [N, 3], "radius_m": [N], "material": [N] names, "box_m": [5],
+        "settle_time_s": scalar}``.
+    """
+    import dataclasses
+    import tempfile
+
+    from dem.simulation import Simulation
+
+    config = config or BedConfig()
+    if seed is not None:
+        config = dataclasses.replace(config, seed=seed)
+    key = cache_key(config, {"materials": materials or TABLE_4_16_MATERIALS,
+                             "pairs": pairs or TABLE_4_16_PAIRS})
+    cached = Path(cache_dir) / f"{key}.npz" if cache_dir is not None else None
+    if cached is not None and cached.is_file():
+        with np.load(cached) as data:
+            return {k: data[k] for k in data.files}
+    with tempfile.TemporaryDirectory() as tmp:
+        block_ = settle_block(config, pour(config), str(Path(tmp) / "column.npz"), materials,
+                              pairs)
+        sim = Simulation.from_dict(block_, seed=config.seed)
+    settle_time_s = settle(sim, config)
+    bed = {
+        "position_m": sim.state.position_m.copy(),
+        "radius_m": sim.state.radius_m.copy(),
+        "material": np.full(sim.n_particles, config.material),
+        "box_m": config.box_m,
+        "settle_time_s": np.array(settle_time_s),
+    }
+    if cached is not None:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        partial = cached.with_suffix(".tmp.npz")
+        np.savez(partial, **bed)
+        partial.replace(cached)
+    return bed
