@@ -1,4 +1,4 @@
-"""MISTRAL static lander-stability model (dissertation §2.1.2, eq. 2.1–2.20), vectorised numpy.
+r"""MISTRAL static lander-stability model (dissertation §2.1.2, eq. 2.1–2.20), vectorised numpy.
 
 Every input of :class:`MistralInputs` is an array; all of them broadcast together, so one call
 evaluates a whole parameter grid. The reactions are linear in the sampling-force magnitude F_s,
@@ -135,7 +135,7 @@ class Analysis:
     violated_at_zero: np.ndarray
 
     def reactions_at(self, force_N) -> np.ndarray:
-        """R_n(F_s) = R_n0 + F_s R_n1 for sampling-force magnitudes `force_N` (...), -> (..., n, 3)."""
+        """R_n(F_s) = R_n0 + F_s R_n1 for force magnitudes `force_N` (...), -> (..., n, 3)."""
         force = np.asarray(force_N, float)[..., None, None]
         return self.reactions_zero_N + force * self.reactions_per_N
 
@@ -273,8 +273,10 @@ def stability_margins_N(reactions_N, footpad_mu, margin_xy, margin_z, kz_N):
         (slide_margin_N, lift_margin_N), each (..., n); negative means the limit is exceeded.
     """
     r = np.asarray(reactions_N, float)
-    limit_xy = np.asarray(footpad_mu, float)[..., None] * r[..., 2] / (
-        1.0 + np.asarray(margin_xy, float)[..., None]
+    limit_xy = (
+        np.asarray(footpad_mu, float)[..., None]
+        * r[..., 2]
+        / (1.0 + np.asarray(margin_xy, float)[..., None])
     )
     limit_z = (np.asarray(kz_N, float) * (1.0 + np.asarray(margin_z, float)))[..., None]
     return limit_xy - np.hypot(r[..., 0], r[..., 1]), r[..., 2] - limit_z
@@ -338,6 +340,7 @@ def analyse(inputs: MistralInputs) -> Analysis:
     p = inputs
     shape = p.shape()
     pads = footpad_positions_m(p.legs, p.body_side_m, p.leg_projection_m, p.footpad_diameter_m)
+    influence = influence_matrix(pads)  # on the geometry's own (usually scalar) shape
     pads = np.broadcast_to(pads, shape + pads.shape[-2:])
     alpha = arm_plane_angle_rad(p.spot_x_m, p.spot_y_m, p.arm_base_x_m, p.arm_base_y_m)
     direction = np.broadcast_to(
@@ -349,7 +352,6 @@ def analyse(inputs: MistralInputs) -> Analysis:
     zero = np.zeros(shape)
     spot = np.stack([zero + p.spot_x_m, zero + p.spot_y_m, zero], -1)
     cg = np.stack([zero + p.cg_x_m, zero + p.cg_y_m, zero + p.cg_z_m], -1)
-    influence = influence_matrix(pads)
     r0 = np.einsum("...nij,...j->...ni", influence, wrench(weight, cg))
     r1 = np.einsum("...nij,...j->...ni", influence, wrench(direction, spot))
     fs, limit, footpad, violated = fs_max_closed_form(

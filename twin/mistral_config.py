@@ -18,11 +18,18 @@ class Lander:
     legs: Literal[3, 4] = spec("number of legs: 3 (hexagonal body) or 4 (octagonal body)")
     mass_kg: float = spec("lander mass m", unit="kg", gt=0)
     body_side_m: float = spec("length of the body's side D", unit="m", gt=0)
-    leg_projection_m: float = spec("length of the leg's projection in the XY plane L_g", unit="m", ge=0)
-    footpad_diameter_m: float = spec(
-        "footpad diameter d (enters the 4-leg footpad position, eq. 2.11)", unit="m", ge=0, default=0.0
+    leg_projection_m: float = spec(
+        "length of the leg's projection in the XY plane L_g", unit="m", ge=0
     )
-    cg_m: tuple[float, float, float] = spec("centre of gravity [C_Gx, C_Gy, C_Gz] in the LRF", unit="m")
+    footpad_diameter_m: float = spec(
+        "footpad diameter d (enters the 4-leg footpad position, eq. 2.11)",
+        unit="m",
+        ge=0,
+        default=0.0,
+    )
+    cg_m: tuple[float, float, float] = spec(
+        "centre of gravity [C_Gx, C_Gy, C_Gz] in the LRF", unit="m"
+    )
     footpad_mu: float = spec("footpad-to-ground friction coefficient μ", gt=0)
 
 
@@ -32,7 +39,11 @@ class Environment:
 
     gravity_mps2: float = spec("gravitational acceleration g", unit="m/s^2", gt=0)
     slope_deg: tuple[float, float] = spec(
-        "global ground slope [δ_g about X, γ_g about Y]", unit="deg", gt=-90, lt=90, default=[0.0, 0.0]
+        "global ground slope [δ_g about X, γ_g about Y]",
+        unit="deg",
+        gt=-90,
+        lt=90,
+        default=[0.0, 0.0],
     )
     local_slope_deg: tuple[float, float] = spec(
         "local ground slope at the spot [δ_s about X, γ_s about Y]",
@@ -51,7 +62,9 @@ class Sampling:
     arm_base_m: tuple[float, float] = spec(
         "robotic-arm base [R_Ax, R_Ay] (RARF origin) in the LRF", unit="m", default=[0.0, 0.0]
     )
-    beta_deg: float = spec("inclination β of the sampling force to the ground", unit="deg", ge=-180, le=180)
+    beta_deg: float = spec(
+        "inclination β of the sampling force to the ground", unit="deg", ge=-180, le=180
+    )
     force_bounds_N: tuple[float, float] = spec(
         "search interval [F_s1, F_s2] of eq. 2.18–2.19", unit="N", ge=0, default=[0.0, 1.0e4]
     )
@@ -95,7 +108,10 @@ class DataPoint:
     x: float = spec("value on the envelope's x axis, in the x key's unit")
     force_N: float | None = spec("total sampling-force magnitude F_s", unit="N", ge=0, default=None)
     normal_force_N: float | None = spec(
-        "normal component F_s,o; plotted as F_s,n = F_s,o / sin β (§2.1.3)", unit="N", ge=0, default=None
+        "normal component F_s,o; plotted as F_s,n = F_s,o / sin β (§2.1.3)",
+        unit="N",
+        ge=0,
+        default=None,
     )
     on_line: dict[str, float] = spec(
         "compare with the line of these sweep.lines values (default: with the envelope)", default={}
@@ -109,7 +125,7 @@ class Sweep:
     x: Axis = spec("parameter on the envelope's x axis (e.g. the global slope)")
     lines: list[Axis] = spec("parameters giving one max-F_s line per combination", default=[])
     worst_over: list[Axis] = spec("parameters minimised inside each line", default=[])
-    # `Workspace | None` would need a `type` tag in dem.schema's unions; None is the default instead.
+    # `Workspace | None` would need a `type` tag in dem.schema's unions; None is the default.
     workspace: Workspace = spec("spot positions minimised inside each line", default=None)
     abs_x: bool = spec("plot |x| (figure 2.21 shows the slope in absolute value)", default=False)
     points: list[DataPoint] = spec("measured points to overlay", default=[])
@@ -127,6 +143,7 @@ class MistralScenario:
     environment: Environment = spec("environment parameters")
     sampling: Sampling = spec("sampling parameters")
     margins: Margins = spec("stability margins")
+    # `Sweep | None` would need a `type` tag in dem.schema's unions; None is the default.
     sweep: Sweep = spec("envelope sweep (optional; absent: the design point only)", default=None)
 
 
@@ -159,7 +176,7 @@ _POSITIVE = {"mass_kg", "body_side_m", "footpad_mu", "gravity_mps2"}
 
 
 def load_scenario(raw: dict) -> MistralScenario:
-    """Validate a raw ``kind: mistral`` mapping (schema plus cross-field checks); raise InputError."""
+    """Validate a raw ``kind: mistral`` mapping (schema and cross-field checks); InputError."""
     scenario = load(MistralScenario, raw)
     if scenario.sampling.force_bounds_N[0] >= scenario.sampling.force_bounds_N[1]:
         raise InputError("sampling.force_bounds_N", "need F_s1 < F_s2")
@@ -170,8 +187,13 @@ def load_scenario(raw: dict) -> MistralScenario:
         axes += [(f"sweep.worst_over.{i}", a) for i, a in enumerate(sweep.worst_over)]
         for path, axis in axes:
             _check_axis(path, axis)
-        if sweep.workspace is not None and sweep.workspace.radius_m[0] > sweep.workspace.radius_m[1]:
-            raise InputError("sweep.workspace.radius_m", "inner radius must not exceed the outer one")
+        if (
+            sweep.workspace is not None
+            and sweep.workspace.radius_m[0] > sweep.workspace.radius_m[1]
+        ):
+            raise InputError(
+                "sweep.workspace.radius_m", "inner radius must not exceed the outer one"
+            )
         for i, point in enumerate(sweep.points):
             if (point.force_N is None) == (point.normal_force_N is None):
                 raise InputError(f"sweep.points.{i}", "give exactly one of force_N, normal_force_N")
@@ -188,7 +210,9 @@ def load_scenario(raw: dict) -> MistralScenario:
 
 def _check_axis(path: str, axis: Axis) -> None:
     if axis.key not in SWEEPABLE_KEYS:
-        raise InputError(f"{path}.key", f"{axis.key!r} cannot be swept; allowed: {', '.join(SWEEPABLE_KEYS)}")
+        raise InputError(
+            f"{path}.key", f"{axis.key!r} cannot be swept; allowed: {', '.join(SWEEPABLE_KEYS)}"
+        )
     if SWEEPABLE_KEYS[axis.key] in _POSITIVE and min(axis.start, axis.stop) <= 0:
         raise InputError(f"{path}.start", f"{axis.key} must stay > 0 over the sweep")
     if axis.key.startswith("margins") and min(axis.start, axis.stop) < 0:
@@ -211,7 +235,9 @@ def check_spots(scenario: MistralScenario, spot_x_m: np.ndarray, spot_y_m: np.nd
     """Refuse spots inside the body (radius where the legs start) or on the arm base."""
     lander = scenario.lander
     radius = float(
-        body_radius_m(lander.legs, lander.body_side_m, lander.leg_projection_m, lander.footpad_diameter_m)
+        body_radius_m(
+            lander.legs, lander.body_side_m, lander.leg_projection_m, lander.footpad_diameter_m
+        )
     )
     path = "sweep.workspace" if scenario.sweep and scenario.sweep.workspace else "sampling.spot_m"
     inside = np.hypot(spot_x_m, spot_y_m) <= radius
@@ -224,7 +250,9 @@ def check_spots(scenario: MistralScenario, spot_x_m: np.ndarray, spot_y_m: np.nd
         )
     base_x, base_y = scenario.sampling.arm_base_m
     if (np.hypot(spot_x_m - base_x, spot_y_m - base_y) == 0).any():
-        raise InputError(path, "sampling spot coincides with the arm base; the arm plane is undefined")
+        raise InputError(
+            path, "sampling spot coincides with the arm base; the arm plane is undefined"
+        )
 
 
 def to_inputs(scenario: MistralScenario) -> MistralInputs:

@@ -1,4 +1,4 @@
-"""MISTRAL design envelopes: vectorised sweeps, CSV/JSON data and PNG plots (figs 2.17, 2.21–2.23)."""
+"""MISTRAL design envelopes: vectorised sweeps, CSV/JSON data, PNG plots (figs 2.17, 2.21–2.23)."""
 
 from __future__ import annotations
 
@@ -113,9 +113,16 @@ def point_checks(scenario: MistralScenario, envelope: Envelope) -> list[dict]:
     for i, point in enumerate(scenario.sweep.points):
         force = float(point_force_N(scenario, i))
         limit = envelope_at(envelope, point.x, point.on_line)
-        checks.append({"name": point.name, "x": point.x, "force_N": force,
-                       "compared_with": point.on_line or "envelope",
-                       "fs_max_N": limit, "inside": force <= limit})
+        checks.append(
+            {
+                "name": point.name,
+                "x": point.x,
+                "force_N": force,
+                "compared_with": point.on_line or "envelope",
+                "fs_max_N": limit,
+                "inside": force <= limit,
+            }
+        )
     return checks
 
 
@@ -125,7 +132,7 @@ def _line_label(keys: list[str], values: np.ndarray, scenario: MistralScenario) 
 
 
 def write_envelope(scenario: MistralScenario, envelope: Envelope, out_dir: Path) -> list[Path]:
-    """Write <name>_envelope.csv (one column per line), <name>_envelope.json and <name>_envelope.png."""
+    """Write <name>_envelope.csv (a column per line), <name>_envelope.json and <name>_envelope.png."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = f"{scenario.name}_envelope"
@@ -136,30 +143,44 @@ def write_envelope(scenario: MistralScenario, envelope: Envelope, out_dir: Path)
         writer.writerow([envelope.x_key, "envelope_fs_max_N", "limit", "footpad"] + labels)
         for j, x in enumerate(envelope.x_values):
             writer.writerow(
-                [f"{x:.6g}", f"{envelope.envelope_fs_N[j]:.6g}", envelope.envelope_limit[j],
-                 int(envelope.envelope_footpad[j])]
+                [
+                    f"{x:.6g}",
+                    f"{envelope.envelope_fs_N[j]:.6g}",
+                    envelope.envelope_limit[j],
+                    int(envelope.envelope_footpad[j]),
+                ]
                 + [f"{f:.6g}" for f in envelope.lines_fs_N[:, j]]
             )
     points = point_checks(scenario, envelope)
     json_path = out_dir / f"{stem}.json"
-    json_path.write_text(json.dumps({
-        "x_key": envelope.x_key,
-        "x": envelope.x_values.tolist(),
-        "envelope_fs_max_N": envelope.envelope_fs_N.tolist(),
-        "envelope_limit": envelope.envelope_limit.tolist(),
-        "envelope_footpad": envelope.envelope_footpad.tolist(),
-        "lines": [{"label": lab, "values": dict(zip(envelope.line_keys, v.tolist())),
-                   "fs_max_N": f.tolist()}
-                  for lab, v, f in zip(labels, envelope.line_values, envelope.lines_fs_N)],
-        "points": points,
-    }, indent=1))
+    json_path.write_text(
+        json.dumps(
+            {
+                "x_key": envelope.x_key,
+                "x": envelope.x_values.tolist(),
+                "envelope_fs_max_N": envelope.envelope_fs_N.tolist(),
+                "envelope_limit": envelope.envelope_limit.tolist(),
+                "envelope_footpad": envelope.envelope_footpad.tolist(),
+                "lines": [
+                    {
+                        "label": lab,
+                        "values": dict(zip(envelope.line_keys, v.tolist())),
+                        "fs_max_N": f.tolist(),
+                    }
+                    for lab, v, f in zip(labels, envelope.line_values, envelope.lines_fs_N)
+                ],
+                "points": points,
+            },
+            indent=1,
+        )
+    )
     png_path = out_dir / f"{stem}.png"
     plot_envelope(scenario, envelope, png_path)
     return [csv_path, json_path, png_path]
 
 
 def plot_envelope(scenario: MistralScenario, envelope: Envelope, path: Path) -> None:
-    """Max-F_s lines, the shaded envelope (lowest line) and the data points, as in fig. 2.17/2.21."""
+    """Max-F_s lines, shaded envelope (lowest line) and data points, as in fig. 2.17 / 2.21."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -172,8 +193,14 @@ def plot_envelope(scenario: MistralScenario, envelope: Envelope, path: Path) -> 
     for values, fs in zip(envelope.line_values, envelope.lines_fs_N):
         label = None if many else _line_label(envelope.line_keys, values, scenario) or "max-F_s"
         ax.plot(x, fs, lw=0.8 if many else 1.4, color="0.6" if many else None, label=label)
-    ax.fill_between(x, 0.0, envelope.envelope_fs_N, color="lightblue", alpha=0.7,
-                    label="design envelope (lowest max-F_s line)")
+    ax.fill_between(
+        x,
+        0.0,
+        envelope.envelope_fs_N,
+        color="lightblue",
+        alpha=0.7,
+        label="design envelope (lowest max-F_s line)",
+    )
     for i, point in enumerate(sweep.points):
         px = abs(point.x) if sweep.abs_x else point.x
         ax.plot(px, point_force_N(scenario, i), "o", ms=7, label=point.name)

@@ -14,7 +14,9 @@ from twin.mistral_config import load_scenario, to_inputs
 from twin.mistral_envelope import compute_envelope, point_checks, write_envelope
 
 
-def run_mistral(raw_scenario: dict, overrides: list[str], out_dir: Path | None, as_json: bool) -> dict:
+def run_mistral(
+    raw_scenario: dict, overrides: list[str], out_dir: Path | None, as_json: bool
+) -> dict:
     """Analyse the scenario's design point and, if it has a sweep and out_dir, write its envelope.
 
     Args:
@@ -60,20 +62,27 @@ def run_mistral(raw_scenario: dict, overrides: list[str], out_dir: Path | None, 
             "x_key": envelope.x_key,
             "min_fs_max_N": float(envelope.envelope_fs_N.min()),
             "points": point_checks(scenario, envelope),
-            "files": [str(p) for p in write_envelope(scenario, envelope, out_dir)] if out_dir else [],
+            "files": [str(p) for p in write_envelope(scenario, envelope, out_dir)]
+            if out_dir
+            else [],
         }
     print(json.dumps(report, indent=1) if as_json else _text(report))
     return report
 
 
 def _pad_limit_forces(result, scenario, fs: float) -> list[float]:
-    """Per-footpad F_s,max (closed form restricted to one pad), to list ties such as pads 1 and 2."""
+    """Per-footpad F_s,max (closed form for one pad), to list ties such as pads 1 and 2."""
     m = scenario.margins
     out = []
     for n in range(result.pads_m.shape[-2]):
         f, *_ = fs_max_closed_form(
-            result.reactions_zero_N[n : n + 1], result.reactions_per_N[n : n + 1],
-            scenario.lander.footpad_mu, m.xy, m.z, m.kz_N, scenario.sampling.force_bounds_N[1],
+            result.reactions_zero_N[n : n + 1],
+            result.reactions_per_N[n : n + 1],
+            scenario.lander.footpad_mu,
+            m.xy,
+            m.z,
+            m.kz_N,
+            scenario.sampling.force_bounds_N[1],
         )
         out.append(float(f))
     return out
@@ -82,7 +91,9 @@ def _pad_limit_forces(result, scenario, fs: float) -> list[float]:
 def _text(report: dict) -> str:
     lines = [f"{report['name']}: {report['legs']}-legged lander"]
     if report["limit"] == "none":
-        lines.append(f"  F_s,max >= {report['fs_max_N']:.4g} N (no limit reached in the search bounds)")
+        lines.append(
+            f"  F_s,max >= {report['fs_max_N']:.4g} N (no limit reached in the search bounds)"
+        )
     else:
         pads = ", ".join(map(str, report["footpads_tied"]))
         lines.append(
