@@ -1,0 +1,143 @@
+"""Force kernel: gravity, sphere–sphere and sphere–plane contacts of every active particle.
+
+Loops over particle i and writes only row i of the outputs (race free with ``parallel=True``);
+contacts come from the full neighbour list of :mod:`dem.neighbours` and are evaluated with the
+contact law of :mod:`dem.contact`.  Summation runs over j in increasing order, so results do not
+depend on the thread count or on when the list was rebuilt.
+"""
+
+import math
+
+from numba import njit, prange
+
+from dem.contact import contact_force
+
+
+@njit(cache=True, parallel=True)
+def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
+                    material_id, active, gravity_mps2, neighbours, count, shear, roll,
+                    plane_point_m, plane_normal, plane_material, plane_shear, plane_roll,
+                    pair_params, dt_s, force_N, torque_Nm, contact_count, overlap_ratio):
+    """Set force, torque, contact count and worst overlap ratio of every particle.
+
+    Args:
+        position_m, velocity_mps, angular_velocity_radps: [n, 3] state (velocities at the
+            half step of velocity Verlet).
+        radius_m, mass_kg: [n]. material_id: [n] int. active: [n] bool (others get zeros).
+        gravity_mps2: float64[3].
+        neighbours, count, shear, roll: the full neighbour list and its pair history.
+        plane_point_m, plane_normal: [P, 3] a point on each plane and its unit normal (the side
+            particles live on). plane_material: [P] int. plane_shear, plane_roll: [n, P, 3]
+            history of each particle–plane contact.
+        pair_params: [M, M, N_PAIR_PARAMS] table of :mod:`dem.materials`.
+        dt_s: time step, s.
+        force_N, torque_Nm: [n, 3] outputs, N and N m (torque about the centre).
+        contact_count: [n] int32 output, particle and plane contacts.
+        overlap_ratio: [n] output, largest overlap / smaller radius of the particle's contacts.
+    """
+    n = position_m.shape[0]
+    n_planes = plane_point_m.shape[0]
+    for i in prange(n):
+        fx = fy = fz = 0.0
+        tx = ty = tz = 0.0
+        contacts = 0
+        worst = 0.0
+        if active[i]:
+            ri = radius_m[i]
+            mi = mass_kg[i]
+            mat_i = material_id[i]
+            xi = position_m[i, 0]
+            yi = position_m[i, 1]
+            zi = position_m[i, 2]
+            vxi = velocity_mps[i, 0]
+            vyi = velocity_mps[i, 1]
+            vzi = velocity_mps[i, 2]
+            wxi = angular_velocity_radps[i, 0]
+            wyi = angular_velocity_radps[i, 1]
+            wzi = angular_velocity_radps[i, 2]
+            fx = mi * gravity_mps2[0]
+            fy = mi * gravity_mps2[1]
+            fz = mi * gravity_mps2[2]
+            for b in range(count[i]):
+                j = neighbours[i, b]
+                dx = xi - position_m[j, 0]
+                dy = yi - position_m[j, 1]
+                dz = zi - position_m[j, 2]
+                rj = radius_m[j]
+                dist2 = dx * dx + dy * dy + dz * dz
+                reach = ri + rj
+                if dist2 >= reach * reach or not active[j]:
+                    for k in range(3):
+                        shear[i, b, k] = 0.0
+                        roll[i, b, k] = 0.0
+                    continue
+                dist = math.sqrt(dist2)
+                inv = 1.0 / dist
+                nx = dx * inv
+                ny = dy * inv
+                nz = dz * inv
+                delta = reach - dist
+                # arm-weighted spin, symmetric in (i, j): R_i ω_i + R_j ω_j
+                sx = ri * wxi + rj * angular_velocity_radps[j, 0]
+                sy = ri * wyi + rj * angular_velocity_radps[j, 1]
+                sz = ri * wzi + rj * angular_velocity_radps[j, 2]
+                vrx = vxi - velocity_mps[j, 0] - (sy * nz - sz * ny)
+                vry = vyi - velocity_mps[j, 1] - (sz * nx - sx * nz)
+                vrz = vzi - velocity_mps[j, 2] - (sx * ny - sy * nx)
+                mj = mass_kg[j]
+                r_eff = ri * rj / (ri + rj)
+                m_eff = mi * mj / (mi + mj)
+                cfx, cfy, cfz, mx, my, mz = contact_force(
+                    delta, (nx, ny, nz), (vrx, vry, vrz),
+                    (wxi - angular_velocity_radps[j, 0], wyi - angular_velocity_radps[j, 1],
+                     wzi - angular_velocity_radps[j, 2]),
+                    r_eff, m_eff, r_eff, pair_params[mat_i, material_id[j]], shear[i, b],
+                    roll[i, b], dt_s)
+                fx += cfx
+                fy += cfy
+                fz += cfz
+                # torque of the contact force about the centre: (-R_i n) x F
+                tx += mx - ri * (ny * cfz - nz * cfy)
+                ty += my - ri * (nz * cfx - nx * cfz)
+                tz += mz - ri * (nx * cfy - ny * cfx)
+                contacts += 1
+                ratio = delta / min(ri, rj)
+                if ratio > worst:
+                    worst = ratio
+            for p in range(n_planes):
+                nx = plane_normal[p, 0]
+                ny = plane_normal[p, 1]
+                nz = plane_normal[p, 2]
+                gap = ((xi - plane_point_m[p, 0]) * nx + (yi - plane_point_m[p, 1]) * ny
+                       + (zi - plane_point_m[p, 2]) * nz)
+                delta = ri - gap
+                if delta <= 0.0:
+                    for k in range(3):
+                        plane_shear[i, p, k] = 0.0
+                        plane_roll[i, p, k] = 0.0
+                    continue
+                vrx = vxi - ri * (wyi * nz - wzi * ny)
+                vry = vyi - ri * (wzi * nx - wxi * nz)
+                vrz = vzi - ri * (wxi * ny - wyi * nx)
+                cfx, cfy, cfz, mx, my, mz = contact_force(
+                    delta, (nx, ny, nz), (vrx, vry, vrz), (wxi, wyi, wzi), ri, mi, ri,
+                    pair_params[mat_i, plane_material[p]], plane_shear[i, p], plane_roll[i, p],
+                    dt_s)
+                fx += cfx
+                fy += cfy
+                fz += cfz
+                tx += mx - ri * (ny * cfz - nz * cfy)
+                ty += my - ri * (nz * cfx - nx * cfz)
+                tz += mz - ri * (nx * cfy - ny * cfx)
+                contacts += 1
+                ratio = delta / ri
+                if ratio > worst:
+                    worst = ratio
+        force_N[i, 0] = fx
+        force_N[i, 1] = fy
+        force_N[i, 2] = fz
+        torque_Nm[i, 0] = tx
+        torque_Nm[i, 1] = ty
+        torque_Nm[i, 2] = tz
+        contact_count[i] = contacts
+        overlap_ratio[i] = worst

@@ -1,0 +1,256 @@
+"""Full Verlet neighbour lists from linked cells, with per-pair contact history kept across rebuilds.
+
+Each particle i owns row i of ``neighbours[n, capacity]`` (int32 indices j != i, sorted, the first
+``count[i]`` valid) and of the history arrays ``shear[n, capacity, 3]`` and ``roll[n, capacity,
+3]``.  Both (i, j) and (j, i) are listed, so a force kernel can loop over particle i and write only
+row i (race free with ``parallel=True``).  A pair is listed when its gap is below the skin
+``|x_i - x_j| < R_i + R_j + skin``; the list stays valid until some particle has moved more than
+skin/2 since the build (``max_displacement2``).  A rebuild remaps the history of every pair still
+listed by a merge of the old and new sorted rows; pairs no longer listed are more than a skin
+apart, so not in contact, and their history is zero anyway.  When a row would exceed the
+capacity, ``build`` reports the largest row length instead; the orchestrator reallocates (see
+``NeighbourList``) and builds again.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+CAPACITY_GROWTH = 1.5
+"""Factor applied to the required row length when a build overflows."""
+
+
+@njit(cache=True)
+def max_displacement2(position_m, reference_m, active):
+    """Largest squared displacement of an active particle since the reference positions (m²)."""
+    worst = 0.0
+    for i in range(position_m.shape[0]):
+        if active[i]:
+            dx = position_m[i, 0] - reference_m[i, 0]
+            dy = position_m[i, 1] - reference_m[i, 1]
+            dz = position_m[i, 2] - reference_m[i, 2]
+            d2 = dx * dx + dy * dy + dz * dz
+            if d2 > worst:
+                worst = d2
+    return worst
+
+
+@njit(cache=True)
+def _bin_particles(position_m, active, cell_m, max_cells):
+    """Counting sort of the active particles into a grid of cubic cells of edge >= `cell_m`.
+
+    Returns:
+        (lo[3], cell_m, dims[3], cell_start[cells + 1], cell_particles[n_active]).
+    """
+    n = position_m.shape[0]
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for i in range(n):
+        if active[i]:
+            for k in range(3):
+                lo[k] = min(lo[k], position_m[i, k])
+                hi[k] = max(hi[k], position_m[i, k])
+    for k in range(3):
+        if lo[k] > hi[k]:
+            lo[k] = 0.0
+            hi[k] = 0.0
+    dims = np.empty(3, np.int64)
+    while True:
+        total = 1
+        for k in range(3):
+            dims[k] = int((hi[k] - lo[k]) / cell_m) + 1
+            total *= dims[k]
+        if total <= max_cells:
+            break
+        cell_m *= 1.26  # sparse, spread-out particles: coarser cells keep the grid small
+    cell_of = np.empty(n, np.int64)
+    cell_start = np.zeros(total + 1, np.int64)
+    for i in range(n):
+        if active[i]:
+            c = _cell_index(position_m, i, lo, cell_m, dims)
+            cell_of[i] = c
+            cell_start[c + 1] += 1
+    for c in range(total):
+        cell_start[c + 1] += cell_start[c]
+    fill = cell_start[:-1].copy()
+    cell_particles = np.empty(cell_start[total], np.int64)
+    for i in range(n):
+        if active[i]:
+            c = cell_of[i]
+            cell_particles[fill[c]] = i
+            fill[c] += 1
+    return lo, cell_m, dims, cell_start, cell_particles
+
+
+@njit(cache=True)
+def _cell_index(position_m, i, lo, cell_m, dims):
+    cx = min(int((position_m[i, 0] - lo[0]) / cell_m), dims[0] - 1)
+    cy = min(int((position_m[i, 1] - lo[1]) / cell_m), dims[1] - 1)
+    cz = min(int((position_m[i, 2] - lo[2]) / cell_m), dims[2] - 1)
+    return (cx * dims[1] + cy) * dims[2] + cz
+
+
+@njit(cache=True, parallel=True)
+def _fill_rows(position_m, radius_m, active, skin_m, lo, cell_m, dims, cell_start,
+               cell_particles, neighbours, count):
+    """Fill each active row with the sorted indices within reach; rows past capacity keep
+    counting (``count[i]`` > capacity) without writing."""
+    n = position_m.shape[0]
+    capacity = neighbours.shape[1]
+    for i in prange(n):
+        count[i] = 0
+        if not active[i]:
+            continue
+        cx = min(int((position_m[i, 0] - lo[0]) / cell_m), dims[0] - 1)
+        cy = min(int((position_m[i, 1] - lo[1]) / cell_m), dims[1] - 1)
+        cz = min(int((position_m[i, 2] - lo[2]) / cell_m), dims[2] - 1)
+        m = 0
+        for ax in range(max(cx - 1, 0), min(cx + 2, dims[0])):
+            for ay in range(max(cy - 1, 0), min(cy + 2, dims[1])):
+                for az in range(max(cz - 1, 0), min(cz + 2, dims[2])):
+                    c = (ax * dims[1] + ay) * dims[2] + az
+                    for idx in range(cell_start[c], cell_start[c + 1]):
+                        j = cell_particles[idx]
+                        if j == i:
+                            continue
+                        dx = position_m[i, 0] - position_m[j, 0]
+                        dy = position_m[i, 1] - position_m[j, 1]
+                        dz = position_m[i, 2] - position_m[j, 2]
+                        reach = radius_m[i] + radius_m[j] + skin_m
+                        if dx * dx + dy * dy + dz * dz < reach * reach:
+                            if m < capacity:
+                                # insertion keeps the row sorted by j
+                                p = m
+                                while p > 0 and neighbours[i, p - 1] > j:
+                                    neighbours[i, p] = neighbours[i, p - 1]
+                                    p -= 1
+                                neighbours[i, p] = j
+                            m += 1
+        count[i] = m
+
+
+@njit(cache=True, parallel=True)
+def _remap_history(old_neighbours, old_count, old_shear, old_roll, neighbours, count, shear,
+                   roll):
+    """Copy the history of pairs present in both the old and the new sorted rows; zero the rest."""
+    for i in prange(neighbours.shape[0]):
+        a = 0
+        na = old_count[i]
+        for b in range(count[i]):
+            j = neighbours[i, b]
+            while a < na and old_neighbours[i, a] < j:
+                a += 1
+            if a < na and old_neighbours[i, a] == j:
+                for k in range(3):
+                    shear[i, b, k] = old_shear[i, a, k]
+                    roll[i, b, k] = old_roll[i, a, k]
+            else:
+                for k in range(3):
+                    shear[i, b, k] = 0.0
+                    roll[i, b, k] = 0.0
+
+
+@njit(cache=True)
+def _set_entries(neighbours, count, rows, cols, shear_in, roll_in, shear, roll):
+    """Write history entries (rows[k], cols[k]) into the matching slots; False if one is missing."""
+    for k in range(rows.shape[0]):
+        i = rows[k]
+        found = False
+        for b in range(count[i]):
+            if neighbours[i, b] == cols[k]:
+                for d in range(3):
+                    shear[i, b, d] = shear_in[k, d]
+                    roll[i, b, d] = roll_in[k, d]
+                found = True
+                break
+        if not found:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _row_max(count):
+    worst = 0
+    for i in range(count.shape[0]):
+        if count[i] > worst:
+            worst = count[i]
+    return worst
+
+
+class NeighbourList:
+    """Allocation, rebuild and capacity growth of the full neighbour list with its history.
+
+    Args:
+        n: number of particles.
+        skin_m: Verlet skin (m); pairs with a gap below it are listed.
+        max_radius_m: largest particle radius (m); cells have edge 2 R_max + skin.
+        capacity: initial row capacity.
+    """
+
+    def __init__(self, n: int, skin_m: float, max_radius_m: float, capacity: int = 16):
+        self.skin_m = float(skin_m)
+        self.cell_m = 2.0 * float(max_radius_m) + self.skin_m
+        self.max_cells = max(8 * n, 1024)
+        self.rebuilds = 0
+        self.reference_m = np.zeros((n, 3))
+        self.count = np.zeros(n, np.int32)
+        self._allocate(n, capacity)
+
+    def _allocate(self, n: int, capacity: int) -> None:
+        self.capacity = int(capacity)
+        self.neighbours = np.zeros((n, self.capacity), np.int32)
+        self.shear = np.zeros((n, self.capacity, 3))
+        self.roll = np.zeros((n, self.capacity, 3))
+
+    def needs_rebuild(self, position_m: np.ndarray, active: np.ndarray) -> bool:
+        """True once some active particle moved more than skin/2 since the last build."""
+        return max_displacement2(position_m, self.reference_m, active) > (0.5 * self.skin_m) ** 2
+
+    def build(self, position_m, radius_m, active) -> None:
+        """Rebuild the rows, growing the capacity until they fit, and carry the history over."""
+        old = (self.neighbours, self.count, self.shear, self.roll)
+        n = len(radius_m)
+        while True:
+            grid = _bin_particles(position_m, active, self.cell_m, self.max_cells)
+            neighbours = np.empty((n, self.capacity), np.int32)
+            count = np.zeros(n, np.int32)
+            _fill_rows(position_m, radius_m, active, self.skin_m, *grid, neighbours, count)
+            longest = _row_max(count)
+            if longest <= self.capacity:
+                break
+            self.capacity = int(math.ceil(longest * CAPACITY_GROWTH))
+        shear = np.empty((n, self.capacity, 3))
+        roll = np.empty((n, self.capacity, 3))
+        _remap_history(*old, neighbours, count, shear, roll)
+        self.neighbours, self.count, self.shear, self.roll = neighbours, count, shear, roll
+        self.reference_m[:] = position_m
+        self.rebuilds += 1
+
+    def history_entries(self):
+        """Directed entries with a non-zero history: (rows[K], cols[K], shear[K,3], roll[K,3])."""
+        slot = np.arange(self.capacity)[None, :] < self.count[:, None]
+        nonzero = slot & (np.any(self.shear != 0, axis=2) | np.any(self.roll != 0, axis=2))
+        rows, slots = np.nonzero(nonzero)
+        return (rows.astype(np.int64), self.neighbours[rows, slots].astype(np.int64),
+                self.shear[rows, slots].copy(), self.roll[rows, slots].copy())
+
+    def set_history(self, rows, cols, shear, roll) -> None:
+        """Inverse of ``history_entries`` after a build (every entry must be a listed pair)."""
+        self.shear[:] = 0.0
+        self.roll[:] = 0.0
+        ok = _set_entries(self.neighbours, self.count, np.asarray(rows, np.int64),
+                          np.asarray(cols, np.int64), np.asarray(shear, np.float64).reshape(-1, 3),
+                          np.asarray(roll, np.float64).reshape(-1, 3), self.shear, self.roll)
+        if not ok:
+            raise ValueError("checkpoint history names a pair that is not in contact range")
+
+    def pairs(self) -> np.ndarray:
+        """Listed pairs (i, j), i < j, shape [P, 2], sorted; for tests and checkpoints."""
+        rows = np.repeat(np.arange(len(self.count)), self.count)
+        cols = np.concatenate([self.neighbours[i, :c] for i, c in enumerate(self.count)]) \
+            if len(self.count) else np.zeros(0, np.int32)
+        keep = rows < cols
+        return np.stack([rows[keep], cols[keep]], axis=1)

@@ -1,0 +1,45 @@
+"""Many velocity-Verlet steps in one compiled call when no Python hook needs to run in between."""
+
+from numba import njit
+
+from dem.forces import particle_forces
+from dem.integrate import first_blowup, kick_drift, kick_status
+from dem.neighbours import max_displacement2
+
+DONE = 0
+NEED_REBUILD = 1
+BLOWUP_NAN = 2
+BLOWUP_OVERLAP = 3
+
+
+@njit(cache=True)
+def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_velocity_radps,
+              radius_m, mass_kg, inertia_kgm2, material_id, active, status, region_id,
+              contact_count, force_N, torque_Nm, overlap_ratio, gravity_mps2, neighbours, count,
+              shear, roll, reference_m, half_skin2, plane_point_m, plane_normal, plane_material,
+              plane_shear, plane_roll, pair_params, domain_m, region_m, max_overlap_ratio, dt_s):
+    """Advance up to `n_steps` steps; stop early when the neighbour list must be rebuilt.
+
+    Returns:
+        (steps_completed, code, particle): code DONE; NEED_REBUILD (the drift of step
+        ``steps_completed`` is done: rebuild, then call again with `resume_after_drift`);
+        BLOWUP_NAN or BLOWUP_OVERLAP with the offending particle (the step is completed).
+    """
+    for s in range(n_steps):
+        if not (s == 0 and resume_after_drift):
+            kick_drift(position_m, velocity_mps, angular_velocity_radps, force_N, torque_Nm,
+                       mass_kg, inertia_kgm2, active, dt_s)
+            if max_displacement2(position_m, reference_m, active) > half_skin2:
+                return s, NEED_REBUILD, -1
+        particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
+                        material_id, active, gravity_mps2, neighbours, count, shear, roll,
+                        plane_point_m, plane_normal, plane_material, plane_shear, plane_roll,
+                        pair_params, dt_s, force_N, torque_Nm, contact_count, overlap_ratio)
+        kick_status(position_m, velocity_mps, angular_velocity_radps, force_N, torque_Nm,
+                    mass_kg, inertia_kgm2, active, contact_count, status, region_id, domain_m,
+                    region_m, dt_s)
+        code, particle = first_blowup(velocity_mps, angular_velocity_radps, overlap_ratio,
+                                      active, max_overlap_ratio)
+        if code != 0:
+            return s + 1, code + 1, particle
+    return n_steps, DONE, -1
