@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -78,6 +79,11 @@ def _parser() -> argparse.ArgumentParser:
 def cmd_validate(args) -> int:
     raw = scenarios.load_raw(args.file, args.overrides)
     scenario = scenarios.validate(raw)
+    if scenario.kind == "sweep":
+        from twin.sweep import plan
+
+        points = plan(scenario.blocks["sweep"])
+        print(f"{args.file}: {len(points)} unique points, each valid")
     print(f"{args.file}: ok ({scenario.kind} scenario '{scenario.name}')")
     return 0
 
@@ -197,6 +203,9 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(str(exc), EXIT_BLOW_UP)
     except KeyboardInterrupt:
         return _fail("interrupted", EXIT_INTERRUPTED)
+    except BrokenPipeError:  # output piped into `head`: stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 def _fail(message: str, status: int) -> int:
