@@ -1,0 +1,124 @@
+"""Footpad-contact stability checks (twin.mistral_contacts) on synthetic contact histories."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dem.errors import InputError
+from dem.schema import load_yaml_file
+from twin.mistral import analyse
+from twin.mistral_config import load_scenario, to_inputs
+from twin.mistral_contacts import check_against_scenario, check_footpad_contacts
+
+SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "mistral_enceladus_3leg.yaml"
+
+
+@pytest.fixture(scope="module")
+def design():
+    inputs = to_inputs(load_scenario(load_yaml_file(SCENARIO)))
+    return inputs, analyse(inputs)
+
+
+def ramp(design, steps=201, top=2.0):
+    """Tool force along the design direction, 0 -> top * F_s,max; 'measured' = MISTRAL statics."""
+    _, result = design
+    magnitude = np.linspace(0.0, top * float(result.fs_max_N), steps)
+    tool = magnitude[:, None] * result.sampling_force_N
+    measured = result.reactions_at(magnitude)
+    return magnitude, tool, measured
+
+
+def test_static_history_matches_mistral_and_flags_the_limit(design):
+    inputs, result = design
+    magnitude, tool, measured = ramp(design)
+    check = check_against_scenario(inputs, measured, tool, [2.0, 0.0, 0.0])
+    # Synthetic measurement = MISTRAL statics, so errors are round-off (reactions ~ 20 N).
+    assert np.abs(check.reaction_error_N).max() < 1e-12
+    assert check.vertical_error_rel.max() < 1e-12
+    assert np.abs(check.equilibrium_residual_N).max() < 1e-12
+    # Step 0 has no tool force, hence no direction: F_s,max is the search bound there.
+    assert check.fs_max_N[0] == float(inputs.force_max_N)
+    np.testing.assert_allclose(check.fs_max_N[1:], float(result.fs_max_N), rtol=1e-12)
+    np.testing.assert_allclose(check.utilisation, magnitude / float(result.fs_max_N), rtol=1e-12)
+    # Violations start at the first step above F_s,max (slide of footpads 1 and 2 only).
+    first = int(np.argmax(magnitude > float(result.fs_max_N) * (1 + 1e-12)))
+    assert check.violation_steps[0] == first
+    assert np.array_equal(check.violation_steps, np.arange(first, len(magnitude)))
+    assert check.violated[first:, :2].all() and not check.violated[:, 2].any()
+    assert (check.lift_margin_N > 0).all()
+
+
+def test_measured_deviation_is_reported_and_can_violate_alone(design):
+    inputs, _ = design
+    magnitude, tool, measured = ramp(design, top=0.5)
+    shifted = measured.copy()
+    # A self-equilibrated redistribution (zero net force and moment), as contact compliance
+    # might give: extra downslope load on footpads 1 and 2, relief on footpad 3.
+    extra = np.array([3.0, 0.0, 0.0])  # R_x > 0 resists the -X loads
+    shifted[:, :2] += extra
+    shifted[:, 2] -= 2 * extra
+    check = check_against_scenario(inputs, shifted, tool, [2.0, 0.0, 0.0])
+    np.testing.assert_allclose(
+        check.reaction_error_N[:, 0], np.tile(extra, (len(magnitude), 1)), atol=1e-12
+    )
+    assert np.abs(check.equilibrium_residual_N).max() < 1e-12  # still in equilibrium
+    assert (check.predicted_slide_margin_N > 0).all()  # MISTRAL: below F_s,max throughout
+    assert check.violated[:, 0].all()  # but footpad 1 slides in the "simulation"
+
+
+def test_time_varying_point_and_torque(design):
+    _, result = design
+    steps = 5
+    pads = result.pads_m
+    point = np.column_stack([np.linspace(2.0, 4.0, steps), np.zeros(steps), np.full(steps, 0.1)])
+    tool = np.tile([-1.0, 0.2, 0.1], (steps, 1))
+    torque = np.tile([0.0, 0.0, 0.5], (steps, 1))
+    check = check_footpad_contacts(
+        np.zeros((steps, 3, 3)),
+        tool,
+        point,
+        pads,
+        result.weight_N,
+        [0, 0, 1],
+        0.5,
+        1.0,
+        1.0,
+        tool_torque_Nm=torque,
+    )
+    # Predicted reactions balance the weight, tool force and the moment of tool force + torque.
+    r = check.predicted_reactions_N
+    np.testing.assert_allclose(r.sum(1) + tool + result.weight_N, 0.0, atol=1e-12)
+    moment = np.cross(pads, r).sum(1) + np.cross(point, tool) + torque
+    moment += np.cross([0, 0, 1.0], result.weight_N)
+    np.testing.assert_allclose(moment, 0.0, atol=1e-12)
+
+
+def test_bad_shapes_name_the_argument(design):
+    _, result = design
+    with pytest.raises(InputError) as error:
+        check_footpad_contacts(
+            np.zeros((4, 3, 3)),
+            np.zeros((5, 3)),
+            [2, 0, 0],
+            result.pads_m,
+            result.weight_N,
+            [0, 0, 1],
+            0.5,
+            1.0,
+            1.0,
+        )
+    assert error.value.path == "tool_force_N"
+    with pytest.raises(InputError) as error:
+        check_footpad_contacts(
+            np.zeros((4, 3, 3)),
+            np.zeros((4, 3)),
+            [2, 0, 0],
+            result.pads_m[:2],
+            result.weight_N,
+            [0, 0, 1],
+            0.5,
+            1.0,
+            1.0,
+        )
+    assert error.value.path == "pads_m"
