@@ -213,20 +213,16 @@ def inline_sweep_base(raw: dict, directory: Path) -> None:
         inline_sweep_base(sweep["base"], base_path.parent)
 
 
-#: Keys of a ``dem.particles.bed`` block scaled by --scale (footprint lengths, particle count).
-_BED_FOOTPRINT_KEYS = ("length_m", "width_m")
-_BED_COUNT_KEYS = ("n_particles", "count")
-
-
 def scale_scenario(raw: dict, factor: float) -> dict:
     """A copy of `raw` shrunk by `factor` in particle count, for quick looks (``--scale F``).
 
-    Rule: particle size, bed height, materials, motions and duration are kept; the bed's
-    footprint lengths (``length_m``, ``width_m`` of ``dem.particles.bed``, also inside a twin or
-    sweep scenario) are multiplied by ``sqrt(F)``, so the footprint area and with it the number
-    of particles of a settled bed scale by ``F`` while the depth the tools dig into stays the same.
-    An explicit particle count in the bed block is multiplied by ``F`` (at least 1). Explicit
-    particle lists (single-impact tests) are never changed: they are already minimal.
+    Rule: every generated bed (``particles.bed`` of the ``dem`` block, also inside a twin
+    scenario or a sweep's base) gets its ``scale`` multiplied by `F`; by the definition of
+    :class:`dem.beds.BedConfig` that multiplies the particle count by `F` and the footprint
+    lengths by ``sqrt(F)`` while the bed height, the particle size, the materials, the motions
+    and the duration stay as they are, so the tools dig into the same depth of the same grain.
+    Explicit particle lists and particle files (single-impact tests, given configurations) are
+    not changed.
 
     Raises:
         InputError: if `factor` is not in (0, 1].
@@ -235,12 +231,9 @@ def scale_scenario(raw: dict, factor: float) -> dict:
         raise InputError("--scale", f"{factor!r} is out of range; allowed: 0 < F <= 1")
     scaled = copy.deepcopy(raw)
     for bed in _beds(scaled):
-        for key in _BED_FOOTPRINT_KEYS:
-            if isinstance(bed.get(key), (int, float)):
-                bed[key] = bed[key] * math.sqrt(factor)
-        for key in _BED_COUNT_KEYS:
-            if isinstance(bed.get(key), int) and not isinstance(bed.get(key), bool):
-                bed[key] = max(1, round(bed[key] * factor))
+        current = bed.get("scale", 1.0)
+        if isinstance(current, (int, float)) and not isinstance(current, bool):
+            bed["scale"] = current * factor
     return scaled
 
 

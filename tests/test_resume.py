@@ -1,0 +1,123 @@
+"""Resumable runs: a run killed (SIGKILL) or interrupted (SIGINT) mid-way and resumed from its
+checkpoint reaches the same results as an uninterrupted run with the same seed."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from twin.checkpoint import Checkpointer, Interrupted, restore_rng, rng_state
+
+# A stepping loop with the structure of the DEM/twin runners: state arrays, a seeded generator
+# drawn from every step, an output buffer, checkpoints at a simulated-time interval.
+LOOP = r'''
+import json, sys, time
+import numpy as np
+from twin.checkpoint import Checkpointer, Interrupted, restore_rng, rng_state
+from twin.rundir import atomic_write_json
+
+out, seed, n_steps = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+dt = 1e-3
+with Checkpointer(out + "/checkpoint", interval_s=20 * dt) as ck:
+    saved = ck.load()
+    if saved is None:
+        rng = np.random.default_rng(seed)
+        x = np.zeros((50, 3)); v = np.zeros((50, 3)); step = 0; trace = np.zeros(0)
+    else:
+        rng = restore_rng(saved.meta["rng"])
+        x, v, trace = saved.arrays["x"], saved.arrays["v"], saved.arrays["trace"]
+        step = saved.meta["step"]
+    try:
+        while step < n_steps:
+            v += dt * rng.normal(size=v.shape)
+            x += dt * v
+            step += 1
+            trace = np.append(trace, x[:, 2].mean())
+            time.sleep(0.002)
+            ck.poll(step * dt, step, lambda: ({"x": x, "v": v, "trace": trace},
+                                              {"rng": rng_state(rng)}))
+    except Interrupted as exc:
+        print(f"{exc}; resume by running again", file=sys.stderr)
+        sys.exit(130)
+atomic_write_json(out + "/results.json", {"x_mean": x.mean(), "v_rms": float(np.sqrt((v**2).mean())),
+                                          "trace_sum": trace.sum(), "steps": step})
+'''
+
+N_STEPS = 300
+
+
+def _start(out: Path, seed: int = 7) -> subprocess.Popen:
+    out.mkdir(parents=True, exist_ok=True)
+    return subprocess.Popen([sys.executable, "-c", LOOP, str(out), str(seed), str(N_STEPS)],
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for(path: Path, timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not path.exists():
+        assert time.monotonic() < deadline, f"{path} never appeared"
+        time.sleep(0.02)
+
+
+def _results(out: Path) -> dict:
+    return json.loads((out / "results.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def clean_results(tmp_path_factory):
+    out = tmp_path_factory.mktemp("clean")
+    assert _start(out).wait(timeout=120) == 0
+    return _results(out)
+
+
+def test_sigkill_then_resume_equals_clean_run(tmp_path, clean_results):
+    process = _start(tmp_path)
+    _wait_for(tmp_path / "checkpoint" / "checkpoint.npz")
+    process.send_signal(signal.SIGKILL)
+    process.wait(timeout=30)
+    assert not (tmp_path / "results.json").exists()
+    step_at_kill = json.loads((tmp_path / "checkpoint" / "checkpoint.json").read_text())["step"]
+    assert 0 < step_at_kill < N_STEPS
+    assert _start(tmp_path).wait(timeout=120) == 0
+    # bit-identical: same seed, generator state restored from the checkpoint
+    assert _results(tmp_path) == clean_results
+
+
+def test_sigint_checkpoints_and_exits_cleanly(tmp_path, clean_results):
+    process = _start(tmp_path)
+    _wait_for(tmp_path / "checkpoint" / "checkpoint.npz")
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=30)
+    assert process.returncode == 130
+    assert "interrupted at t =" in stderr and "Traceback" not in stderr
+    assert _start(tmp_path).wait(timeout=120) == 0
+    assert _results(tmp_path) == clean_results
+
+
+def test_checkpoint_interval_and_rng_round_trip(tmp_path):
+    rng = np.random.default_rng(3)
+    rng.normal(size=10)
+    ck = Checkpointer(tmp_path, interval_s=0.5)
+    assert not ck.due(0.0)
+    assert not ck.due(0.4)
+    assert ck.due(0.5)
+    ck.save(0.5, 5, {"a": np.arange(3)}, {"rng": rng_state(rng)})
+    assert not ck.due(0.9)
+    saved = Checkpointer(tmp_path).load()
+    assert saved.meta["step"] == 5 and saved.meta["time_s"] == 0.5
+    np.testing.assert_array_equal(saved.arrays["a"], np.arange(3))
+    assert restore_rng(saved.meta["rng"]).normal() == rng.normal()
+
+
+def test_poll_after_stop_request_saves_then_raises(tmp_path):
+    ck = Checkpointer(tmp_path, interval_s=None)
+    ck.poll(0.1, 1, lambda: pytest.fail("no checkpoint is due"))
+    ck.request_stop()
+    with pytest.raises(Interrupted):
+        ck.poll(0.2, 2, lambda: ({"a": np.ones(2)}, {}))
+    assert Checkpointer(tmp_path).load().meta["step"] == 2
