@@ -95,14 +95,18 @@ def point_force_N(scenario: MistralScenario, index: int) -> float:
     return point.normal_force_N / np.sin(np.deg2rad(scenario.sampling.beta_deg))
 
 
+def nearest_line(envelope: Envelope, on_line: dict[str, float]) -> int:
+    """Index of the line whose parameter values are nearest `on_line` (keys of sweep.lines)."""
+    columns = [envelope.line_keys.index(k) for k in on_line]
+    wanted = np.array(list(on_line.values()))
+    return int(np.abs(envelope.line_values[:, columns] - wanted).sum(axis=1).argmin())
+
+
 def envelope_at(envelope: Envelope, x, on_line: dict[str, float] | None = None) -> float:
     """F_s,max at x (linear interpolation) on the envelope, or on the line nearest `on_line`."""
     curve = envelope.envelope_fs_N
     if on_line:
-        columns = [envelope.line_keys.index(k) for k in on_line]
-        wanted = np.array(list(on_line.values()))
-        distance = np.abs(envelope.line_values[:, columns] - wanted).sum(axis=1)
-        curve = envelope.lines_fs_N[int(distance.argmin())]
+        curve = envelope.lines_fs_N[nearest_line(envelope, on_line)]
     order = np.argsort(envelope.x_values)
     return float(np.interp(x, envelope.x_values[order], curve[order]))
 
@@ -203,7 +207,11 @@ def plot_envelope(scenario: MistralScenario, envelope: Envelope, path: Path) -> 
     )
     for i, point in enumerate(sweep.points):
         px = abs(point.x) if sweep.abs_x else point.x
-        ax.plot(px, point_force_N(scenario, i), "o", ms=7, label=point.name)
+        (marker,) = ax.plot(px, point_force_N(scenario, i), "o", ms=7, label=point.name)
+        if point.on_line:  # the line the point is compared with, as in fig. 2.23
+            line = nearest_line(envelope, point.on_line)
+            label = _line_label(envelope.line_keys, envelope.line_values[line], scenario)
+            ax.plot(x, envelope.lines_fs_N[line], lw=1.6, color=marker.get_color(), label=label)
     ax.set_xlabel(("|%s|" if sweep.abs_x else "%s") % (sweep.x.label or sweep.x.key))
     ax.set_ylabel("maximum sampling force F_s,max [N]")
     ax.set_title(scenario.name)

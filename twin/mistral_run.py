@@ -102,7 +102,9 @@ def _text(report: dict) -> str:
         )
     if report["violated_at_zero"]:
         lines.append("  WARNING: a limit is already exceeded without any sampling force")
-    for n, r in enumerate(np.asarray(report["reactions_N"]), start=1):
+    reactions = np.asarray(report["reactions_N"])
+    reactions[np.abs(reactions) < 1e-12 * np.abs(reactions).max()] = 0.0  # round-off noise
+    for n, r in enumerate(reactions, start=1):
         lines.append(f"  footpad {n}: R = [{r[0]:+.4g}, {r[1]:+.4g}, {r[2]:+.4g}] N at F_s,max")
     if "envelope" in report:
         env = report["envelope"]
