@@ -176,23 +176,19 @@ class MotionPlan:
                     )
 
     def _check_limits(self, model: mujoco.MjModel, phases: list, path: str) -> None:
-        ends = np.unique(self._start + self._duration)
+        ends = self._start + self._duration
         q, _, _ = self.evaluate(ends)
-        for column, jid in enumerate(self.joint_ids):
-            if not model.jnt_limited[jid]:
-                continue
+        for row, column in enumerate(self._column):
+            jid = self.joint_ids[column]
             low, high = model.jnt_range[jid]
-            bad = np.nonzero((q[:, column] < low - 1e-9) | (q[:, column] > high + 1e-9))[0]
-            if bad.size:
-                t_bad = ends[bad[0]]
-                index = next(self._phase_index[r] for r in range(len(self._start))
-                             if self._column[r] == column
-                             and abs(self._start[r] + self._duration[r] - t_bad) < 1e-12)
+            value = q[row, column]
+            if model.jnt_limited[jid] and not low - 1e-9 <= value <= high + 1e-9:
+                index = self._phase_index[row]
                 unit = "m" if model.jnt_type[jid] == mujoco.mjtJoint.mjJNT_SLIDE else "rad"
                 raise InputError(
                     f"{path}.{index}",
                     f"phase '{phases[index].name}' drives joint '{self.joint_names[column]}' to "
-                    f"{q[bad[0], column]:.6g} {unit} at t = {t_bad:.6g} s, outside its range "
+                    f"{value:.6g} {unit} at t = {ends[row]:.6g} s, outside its range "
                     f"[{low:.6g}, {high:.6g}] {unit}; reduce the distance/angle or change the start",
                 )
 

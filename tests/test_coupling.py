@@ -1,0 +1,228 @@
+"""MuJoCo–DEM coupling: frames, load transfer, servo tracking, bit-exactness and momentum balance."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from dem.errors import InputError
+from dem.schema import load
+from tests.test_disturbances import spectrum_peak
+from twin.coupling import Coupler, CouplingConfig, ServoDrive, substep_ratio
+from twin.disturbances import TABLE_4_41, DisturbanceConfig, DisturbanceModel
+from twin.motions import MotionPlan, Phase
+
+ARM_XML = """
+<mujoco>
+  <compiler angle="radian"/>
+  <option integrator="implicitfast" timestep="5e-4" gravity="0 0 -0.981"/>
+  <worldbody>
+    <body name="upper_arm_link" pos="0 0 0.3">
+      <joint name="shoulder_joint" axis="0 1 0" range="-3 3"/>
+      <geom name="upper_arm" type="capsule" fromto="0 0 0 0.25 0 0" size="0.02" mass="1"/>
+      <body name="forearm_link" pos="0.25 0 0">
+        <joint name="elbow_joint" axis="0 1 0" range="-3 3"/>
+        <geom name="forearm" type="capsule" fromto="0 0 0 0.25 0 0" size="0.015" mass="0.5"/>
+        <body name="scoop_link" pos="0.25 0 0" quat="0.9239 0 0.3827 0">
+          <joint name="wrist_joint" axis="0 1 0" range="-3 3"/>
+          <geom name="scoop" type="box" pos="0.03 0 0.01" size="0.01 0.004 0.003" mass="0.05"/>
+          <site name="attachment_site" pos="0.02 0.001 0.005" quat="0.7071 0.7071 0 0"/>
+        </body>
+      </body>
+    </body>
+    <body name="cutter_link" pos="0.6 0 0.1">
+      <joint name="cutter_joint" axis="1 0 0"/>
+      <geom name="cutter" type="cylinder" size="0.0035 0.015" euler="0 90 0" mass="0.01"/>
+    </body>
+  </worldbody>
+  <actuator>
+    <position name="shoulder" joint="shoulder_joint" kp="100"/>
+    <position name="elbow" joint="elbow_joint" kp="100"/>
+    <position name="wrist" joint="wrist_joint" kp="100"/>
+    <position name="cutter" joint="cutter_joint" kp="1"/>
+  </actuator>
+  <keyframe><key name="home" qpos="0.6 -1.4 0.3 0"/></keyframe>
+</mujoco>
+"""
+
+COUPLED = {"bodies": [{"mesh": "scoop", "body": "scoop_link", "site": "attachment_site"},
+                      {"mesh": "cutter", "body": "cutter_link"}]}
+
+
+class ConstantWrenchSim:
+    """Stand-in DEM exposing the Simulation coupling API with a fixed wrench per mesh."""
+
+    def __init__(self, dt_s, wrenches):
+        self.dt_s, self.wrenches, self.mesh_names = dt_s, wrenches, list(wrenches)
+        self.motion, self.steps = {}, 0
+
+    def set_mesh_motion(self, name, *motion):
+        self.motion[name] = [np.array(m) for m in motion]
+
+    def step(self, n_steps=1):
+        self.steps += n_steps
+
+    def mesh_wrench(self, name):
+        return self.wrenches[name]
+
+
+def arm():
+    model = mujoco.MjModel.from_xml_string(ARM_XML)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    return model, data
+
+
+def plan_for(model, phases):
+    return MotionPlan(model, load(list[Phase], phases, "twin.motions"), initial_qpos=model.key_qpos[0])
+
+
+def test_non_integer_substep_ratio_is_refused_with_both_values():
+    assert substep_ratio(1e-4, 1e-6) == 100
+    with pytest.raises(InputError) as err:
+        substep_ratio(1e-4, 3e-6)
+    assert "0.0001" in err.value.message and "3e-06" in err.value.message
+    model, data = arm()
+    with pytest.raises(InputError, match="integer multiple"):
+        Coupler(model, data, load(CouplingConfig, COUPLED), sim=ConstantWrenchSim(3e-4, {}))
+
+
+def test_mesh_frames_match_mujoco_sites_and_xbody_velocity():
+    model, data = arm()
+    data.qpos[:] = [0.3, -0.7, 0.4, 1.0]
+    data.qvel[:] = [0.5, -1.2, 2.0, 200.0]
+    coupler = Coupler(model, data, load(CouplingConfig, COUPLED))
+    mujoco.mj_step1(model, data)
+    position, quaternion, velocity, omega = coupler.frames()
+    site = model.site("attachment_site").id
+    np.testing.assert_allclose(position[0], data.site_xpos[site], atol=1e-15)
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, quaternion[0])
+    np.testing.assert_allclose(rotation, data.site_xmat[site], atol=1e-12)
+    for i, (kind, obj) in enumerate([(mujoco.mjtObj.mjOBJ_SITE, site),
+                                     (mujoco.mjtObj.mjOBJ_XBODY, model.body("cutter_link").id)]):
+        expected = np.zeros(6)
+        mujoco.mj_objectVelocity(model, data, kind, obj, expected, 0)
+        np.testing.assert_allclose(omega[i], expected[:3], atol=1e-12)
+        np.testing.assert_allclose(velocity[i], expected[3:], atol=1e-12)
+
+
+def test_particle_wrench_enters_as_the_same_load_at_the_mesh_origin():
+    model, data = arm()
+    data.qpos[:] = [0.3, -0.7, 0.4, 1.0]
+    wrenches = {"scoop": (np.array([0.3, -0.2, 1.5]), np.array([0.01, 0.02, -0.03])),
+                "cutter": (np.array([0.0, 0.4, -0.1]), np.array([0.002, 0.0, 0.001]))}
+    sim = ConstantWrenchSim(5e-5, wrenches)
+    coupler = Coupler(model, data, load(CouplingConfig, COUPLED), sim=sim)
+    mujoco.mj_step1(model, data)
+    position = coupler.frames()[0]
+    coupler._exchange()
+    assert sim.steps == 10
+    expected = np.zeros(model.nv)
+    for i, name in enumerate(["scoop", "cutter"]):
+        body = coupler.body_ids[i]
+        mujoco.mj_applyFT(model, data, *wrenches[name], position[i], body, expected)
+    got = np.zeros(model.nv)
+    for body in coupler.body_ids:
+        mujoco.mj_applyFT(model, data, data.xfrc_applied[body, :3], data.xfrc_applied[body, 3:],
+                          data.xipos[body], body, got)
+    # Same generalized force as the wrench applied at the mesh origin: round-off only.
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
+
+
+def test_run_without_particles_equals_plain_mujoco_bit_for_bit():
+    phases = [{"type": "rotate", "name": "deposit", "joint": "wrist", "angle_deg": 40,
+               "rate_degps": 5, "ramp_s": 0.5},
+              {"type": "spin", "name": "spin", "joint": "cutter", "speed_rpm": 2000,
+               "duration_s": 1.0, "start_s": 0.0}]
+    cfg = load(CouplingConfig, {**COUPLED, "servo_frequency_hz": 100.0})
+    model, data = arm()
+    drive = ServoDrive(model, data, plan_for(model, phases), cfg)
+    coupler = Coupler(model, data, cfg, drive=drive)
+    plain_model, plain = arm()
+    ServoDrive(plain_model, plain, plan_for(plain_model, phases), cfg)
+    for _ in range(2000):
+        coupler.step()
+        drive.apply(plain_model, plain, plain.time)
+        mujoco.mj_step(plain_model, plain)
+    assert np.array_equal(data.qpos, plain.qpos) and np.array_equal(data.qvel, plain.qvel)
+    assert np.array_equal(data.sensordata, plain.sensordata)
+
+
+def test_servo_tracks_plunge_like_rotation_and_2000_rpm_spin():
+    phases = [{"type": "rotate", "name": "deposit", "joint": "wrist", "angle_deg": 40,
+               "rate_degps": 5, "ramp_s": 0.5},
+              {"type": "spin", "name": "spin", "joint": "cutter", "speed_rpm": 2000,
+               "duration_s": 1.0, "ramp_s": 0.2, "start_s": 0.0}]
+    model, data = arm()
+    plan = plan_for(model, phases)
+    cfg = load(CouplingConfig, {"servo_frequency_hz": 100.0})
+    drive = ServoDrive(model, data, plan, cfg, held_joints=["shoulder_joint", "elbow_joint"])
+    coupler = Coupler(model, data, cfg, drive=drive)
+    errors = []
+    while data.time < 9.0:
+        coupler.step()
+        q, qd, _ = plan.evaluate(data.time)
+        errors.append(np.abs(data.qpos[plan.qpos_adr] - q))
+    errors = np.array(errors)
+    # 100 Hz servo with feed-forward: the gravity sag of the wrist (m g l / kp) and the one-step
+    # lag of the 209 rad/s cutter (ω dt = 0.1 rad is the scale; we demand < 1 %% of it).
+    assert errors[:, plan.joint_names.index("wrist_joint")].max() < math.radians(0.05)
+    assert errors[:, plan.joint_names.index("cutter_joint")].max() < 1e-3
+    assert data.qvel[3] == pytest.approx(0.0, abs=1e-6)
+
+
+@pytest.fixture(scope="module")
+def deposit_site_z():
+    """Site height during a deposit rotation, with and without disturbances, per gravity."""
+    phases = [{"type": "rotate", "name": "deposit", "joint": "wrist", "angle_deg": 40,
+               "rate_degps": 5, "ramp_s": 0.5}]
+    table = {"phases": {"deposit": TABLE_4_41["deposit"]}, "enabled": True}
+    runs = {}
+    for g_fraction in (1.0, 0.1, 0.01, None):
+        model, data = arm()
+        model.opt.gravity[2] = -9.81 * (g_fraction or 1.0)
+        plan = plan_for(model, phases)
+        disturbance = None
+        if g_fraction is not None:
+            disturbance = DisturbanceModel(load(DisturbanceConfig, table), plan.windows,
+                                           9.81 * g_fraction)
+        cfg = load(CouplingConfig, {"servo_frequency_hz": 100.0})
+        drive = ServoDrive(model, data, plan, cfg, disturbance, "attachment_site",
+                           ["shoulder_joint", "elbow_joint", "wrist_joint"],
+                           held_joints=["shoulder_joint", "elbow_joint"])
+        coupler = Coupler(model, data, cfg, drive=drive)
+        z = []
+        site = model.site("attachment_site").id
+        for _ in range(int(8.5 / model.opt.timestep)):
+            coupler.step()
+            z.append(data.site_xpos[site].copy())
+        runs[g_fraction] = np.array(z)
+    return runs, plan.window("deposit"), model.opt.timestep
+
+
+@pytest.mark.parametrize("g_fraction, peak_mm, freq_ratio", [
+    (1.0, 0.30, 1.0), (0.1, 3.0, 0.316), (0.01, 30.0, 0.1)])
+def test_simulated_tool_site_shows_gravity_scaled_disturbance(deposit_site_z, g_fraction,
+                                                              peak_mm, freq_ratio):
+    runs, window, dt = deposit_site_z
+    t = dt * np.arange(1, len(runs[None]) + 1)
+    plateau = (t > window.start_s + 0.5) & (t < window.end_s - 0.5)
+    # Subtracting the undisturbed 1 g run isolates the disturbance; the servos' gravity sag
+    # differs between gravities by a slowly varying ~0.05 mm that the mean removal and the
+    # window push far below the disturbance line.
+    base = runs[None]
+    f1, _ = spectrum_peak((runs[1.0] - base)[plateau, 2], dt)
+    f, amplitude = spectrum_peak((runs[g_fraction] - base)[plateau, 2], dt)
+    fx, amplitude_x = spectrum_peak((runs[g_fraction] - base)[plateau, 0], dt)
+    # Eq. 4.32 closed form 0.304 / 3.04 / 30.4 mm (quoted 0.30 / 3.0 / 30). The servo lag is
+    # < 0.2 %; the first-order Jacobian realisation adds ~ (offset / link length) x offset:
+    # negligible up to 3 mm, 2 % for the 30 mm swing on 0.25 m links, hence 1 % / 3 %.
+    closed_form = 0.015 * 9.81 / (2 * np.pi * 3.5) ** 2 / g_fraction
+    tolerance = 0.01 if g_fraction >= 0.1 else 0.03
+    assert amplitude == pytest.approx(closed_form, rel=tolerance)
+    assert amplitude_x == pytest.approx(closed_form, rel=tolerance)
+    assert amplitude * 1e3 == pytest.approx(peak_mm, rel=0.03)
+    assert f / f1 == pytest.approx(freq_ratio, rel=0.01)
+    assert f1 == pytest.approx(3.5, rel=0.01)
