@@ -1,16 +1,24 @@
 """Moving rigid triangle-mesh walls: sphere-mesh contacts without double counting, with wrench.
 
-Hook for the Simulation (called once per force evaluation, after the particle positions and the
-wall pose refer to the same instant)::
+A :class:`MeshWall` is a mesh in its own frame with its faces binned; a :class:`MeshSet` packs all
+walls of a simulation into flat arrays, holds their motion, contact history and reaction wrench,
+and is what the stepper uses. One step, in the order of ``dem.stepper.run_steps``::
 
-    wall = MeshWall(name, vertices_m, faces, material_id, reach_m=max_particle_radius_m)
-    wall.set_motion(position_m, quaternion_wxyz, linear_velocity_mps, angular_velocity_radps)
-    wall.reset_wrench()                       # at the start of Simulation.step(n)
-    for each sub-step:
-        wall.advance_pose(dt_s)               # constant twist between two set_motion calls
-        ...                                   # particles moved to t + dt
-        wall.add_forces(state, pair_params, dt_s, force_N, torque_Nm)   # adds, returns wrench
-    wall.mean_wrench()                        # -> (force_N[3], torque_Nm[3]) averaged per step
+    kick_drift(...)                                       # particles to t + dt
+    advance_poses(mesh_set.motion, dt_s)                  # meshes to t + dt (constant twist)
+    particle_forces(...)                                  # sets force, contact_count, overlap
+    mesh_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
+                material_id, active, pair_params, dt_s, mesh_set.geometry, mesh_set.motion,
+                mesh_set.history, mesh_set.wrench, force_N, torque_Nm, contact_count,
+                overlap_ratio)                            # adds the mesh contacts
+    kick_status(...)
+
+Both kernels are ``@njit`` and take the tuples of arrays as they are, so they can run inside a
+compiled multi-step loop; from Python, ``MeshSet.advance`` and ``MeshSet.add_forces`` do the same.
+Between ``MeshSet.set_motion`` calls the meshes move with constant linear and angular velocity.
+The wrench of the particles on each mesh is summed over the force evaluations; ``reset_wrench``
+at the start of ``Simulation.step(n)`` and ``mean_wrench(name)`` at its end give the contract's
+``mesh_wrench(name)`` (world frame, torque about the mesh frame origin, averaged per step).
 
 Detection works in the mesh's own frame: faces are binned once in a uniform grid of the body
 frame (``dem.mesh_geometry.bin_faces``) and each particle near the mesh is carried into that frame
@@ -27,11 +35,11 @@ edge contacts of a neighbour whose face already carries the contact (coplanar or
 at any mesh resolution), and keeps genuinely distinct contacts (a sphere in a concave corner).
 
 Tangential history: ``N_SLOTS`` slots per particle and mesh, each holding the contact normal and
-the tangential spring displacement, both in the mesh frame (they turn with the tool). A contact
-is matched to the free slot whose stored normal is closest to its own (cosine above
-``MATCH_COSINE``), so the history survives a contact sliding from one face to its neighbour and
-around a rounded edge (the normal turns a little each step), while the distinct contacts of a
-corner (normals far apart) keep separate springs. Slots not matched in a step are cleared.
+the tangential and rolling springs of ``dem.contact``, all in the mesh frame (they turn with the
+tool). A contact is matched to the unclaimed slot whose stored normal is closest to its own
+(cosine above ``MATCH_COSINE``), so the history survives a contact sliding from one face to its
+neighbour and around an edge (the normal turns a little each step), while the distinct contacts
+of a corner (normals far apart) keep separate springs. Slots not matched in a step are cleared.
 """
 
 from __future__ import annotations
@@ -129,169 +137,241 @@ def particle_contacts(
     return n
 
 
-@njit(cache=True, parallel=True)
-def _mesh_forces(
-    position, velocity, omega, radius, mass, material_id,
-    rot, origin, v_origin, omega_wall, center_w, bound_radius, wall_material, pair_params, dt,
-    vertices, faces, normals, grid_origin, cell_m, dims, cell_start, cell_faces, tol, max_bin,
-    hist_count, hist_normal, hist_shear, hist_roll, force_out, torque_out, partial,
-):
-    """Add the mesh's contact forces to the particles; per-chunk reaction wrench in `partial`.
+@njit(cache=True)
+def advance_poses(motion, dt_s):
+    """Move every mesh frame for `dt_s` at its constant linear and angular velocity (in place)."""
+    position, quaternion, rotation, linear_velocity, angular_velocity = motion
+    for k in range(position.shape[0]):
+        for a in range(3):
+            position[k, a] += linear_velocity[k, a] * dt_s
+        quaternion[k, :] = mg.integrate_quaternion(quaternion[k], angular_velocity[k], dt_s)
+        rotation[k, :, :] = mg.rotation_matrix(quaternion[k])
 
-    Loops over particles (write only row i). Vectors named ``*_b`` are in the mesh frame.
-    partial[c] = (force_N[3], torque_Nm[3]) of the particles of chunk c on the mesh, torque about
-    the mesh origin, both world frame.
+
+@njit(cache=True, parallel=True)
+def mesh_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg, material_id,
+                active, pair_params, dt_s, geometry, motion, history, wrench, force_N, torque_Nm,
+                contact_count, overlap_ratio):
+    """Add the contacts of every active particle with every mesh (loop over i, write row i).
+
+    Args:
+        position_m, velocity_mps, angular_velocity_radps: [n, 3] state (velocities at the half
+            step of velocity Verlet), m, m/s, rad/s.
+        radius_m, mass_kg: [n]. material_id: [n] int. active: [n] bool (others are skipped).
+        pair_params: [M, M, N_PAIR_PARAMS] table of ``dem.materials``.
+        dt_s: time step, s.
+        geometry, motion, history, wrench: the tuples of a :class:`MeshSet` (updated in place:
+            history, and ``wrench`` = (partial[chunks, K, 6], sum[K, 6], evaluations[1]) which
+            gains this evaluation's wrench of the particles on each mesh: force, N, and torque
+            about the mesh frame origin, N m, world frame).
+        force_N, torque_Nm: [n, 3] accumulators, added to (torque about the particle centre).
+        contact_count: [n] int32, incremented by the mesh contacts.
+        overlap_ratio: [n], raised to the largest mesh overlap / radius.
     """
-    n = position.shape[0]
+    (vertices, faces, normals, grid_origin, cell_m, dims, cell_base, cell_start, cell_faces,
+     center_b, bound_radius, wall_material, tol, max_bin) = geometry
+    position, quaternion, rotation, v_origin, omega_wall = motion
+    hist_count, hist_normal, hist_shear, hist_roll = history
+    partial, wrench_sum, evaluations = wrench
+    n = position_m.shape[0]
+    n_mesh = position.shape[0]
+    center_w = np.empty((n_mesh, 3))
+    for m in range(n_mesh):
+        for a in range(3):
+            center_w[m, a] = position[m, a] + (rotation[m, a, 0] * center_b[m, 0]
+                                               + rotation[m, a, 1] * center_b[m, 1]
+                                               + rotation[m, a, 2] * center_b[m, 2])
     n_chunks = (n + CHUNK - 1) // CHUNK
     for c in prange(n_chunks):
-        cand_face = np.empty(max_bin, dtype=np.int64)
-        cand_q = np.empty((max_bin, 3))
-        cand_d2 = np.empty(max_bin)
-        cand_feature = np.empty(max_bin, dtype=np.int64)
-        keep = np.empty(max_bin, dtype=np.bool_)
-        claimed = np.empty(N_SLOTS, dtype=np.bool_)
-        new_normal = np.empty((N_SLOTS, 3))
-        new_shear = np.empty((N_SLOTS, 3))
-        new_roll = np.empty((N_SLOTS, 3))
-        pb = np.empty(3)
-        normal = np.empty(3)
-        v_rel = np.empty(3)
-        w_rel = np.empty(3)
-        shear = np.empty(3)
-        roll = np.empty(3)
-        wf = np.zeros(6)
+        scratch = (np.empty(max_bin, dtype=np.int64), np.empty((max_bin, 3)), np.empty(max_bin),
+                   np.empty(max_bin, dtype=np.int64), np.empty(max_bin, dtype=np.bool_))
+        work = (np.empty(N_SLOTS, dtype=np.bool_), np.empty((N_SLOTS, 3)),
+                np.empty((N_SLOTS, 3)), np.empty((N_SLOTS, 3)), np.empty(3), np.empty(3),
+                np.empty(3), np.empty(3), np.empty(3), np.empty(3))
+        for m in range(n_mesh):
+            for a in range(6):
+                partial[c, m, a] = 0.0
         for i in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
-            r = radius[i]
-            dx = position[i, 0] - center_w[0]
-            dy = position[i, 1] - center_w[1]
-            dz = position[i, 2] - center_w[2]
-            if dx * dx + dy * dy + dz * dz > (bound_radius + r) ** 2:
-                if hist_count[i] > 0:
-                    hist_count[i] = 0
-                    hist_normal[i, :, :] = 0.0
-                    hist_shear[i, :, :] = 0.0
-                    hist_roll[i, :, :] = 0.0
+            if not active[i]:
                 continue
-            px = position[i, 0] - origin[0]
-            py = position[i, 1] - origin[1]
-            pz = position[i, 2] - origin[2]
-            for a in range(3):
-                pb[a] = rot[0, a] * px + rot[1, a] * py + rot[2, a] * pz
-            n_cand = particle_contacts(
-                pb, r, vertices, faces, normals, grid_origin, cell_m, dims, cell_start,
-                cell_faces, tol, cand_face, cand_q, cand_d2, cand_feature, keep,
-            )
-            if n_cand == 0 and hist_count[i] == 0:
-                continue
-            params = pair_params[material_id[i], wall_material]
-            claimed[:] = False
-            n_new = 0
-            fxi = fyi = fzi = txi = tyi = tzi = 0.0
-            for k in range(n_cand):
-                if not keep[k]:
-                    continue
-                d = math.sqrt(cand_d2[k])
-                if d > 0.0:
-                    nbx = (pb[0] - cand_q[k, 0]) / d
-                    nby = (pb[1] - cand_q[k, 1]) / d
-                    nbz = (pb[2] - cand_q[k, 2]) / d
-                else:
-                    f = cand_face[k]
-                    nbx, nby, nbz = normals[f, 0], normals[f, 1], normals[f, 2]
-                # History slot: the unclaimed stored normal closest to this contact's normal.
-                slot = -1
-                best = MATCH_COSINE
-                for s in range(N_SLOTS):
-                    if claimed[s]:
-                        continue
-                    cos = (hist_normal[i, s, 0] * nbx + hist_normal[i, s, 1] * nby
-                           + hist_normal[i, s, 2] * nbz)
-                    if cos > best:
-                        best = cos
-                        slot = s
-                # World frame normal and history (stored in the mesh frame, zero if new).
-                for a in range(3):
-                    normal[a] = rot[a, 0] * nbx + rot[a, 1] * nby + rot[a, 2] * nbz
-                    shear[a] = 0.0
-                    roll[a] = 0.0
-                    if slot >= 0:
-                        for b in range(3):
-                            shear[a] += rot[a, b] * hist_shear[i, slot, b]
-                            roll[a] += rot[a, b] * hist_roll[i, slot, b]
-                # Particle material point at c = x_i - R_i n against the wall's rigid motion
-                # v_wall(c) = v_origin + Ω × (c - origin) (dem.contact conventions).
-                nx, ny, nz = normal[0], normal[1], normal[2]
-                rx = position[i, 0] - r * nx - origin[0]
-                ry = position[i, 1] - r * ny - origin[1]
-                rz = position[i, 2] - r * nz - origin[2]
-                v_rel[0] = (velocity[i, 0] - r * (omega[i, 1] * nz - omega[i, 2] * ny)
-                            - v_origin[0] - (omega_wall[1] * rz - omega_wall[2] * ry))
-                v_rel[1] = (velocity[i, 1] - r * (omega[i, 2] * nx - omega[i, 0] * nz)
-                            - v_origin[1] - (omega_wall[2] * rx - omega_wall[0] * rz))
-                v_rel[2] = (velocity[i, 2] - r * (omega[i, 0] * ny - omega[i, 1] * nx)
-                            - v_origin[2] - (omega_wall[0] * ry - omega_wall[1] * rx))
-                for a in range(3):
-                    w_rel[a] = omega[i, a] - omega_wall[a]
-                fx, fy, fz, mx, my, mz = contact_force(
-                    r - d, normal, v_rel, w_rel, r, mass[i], r, params, shear, roll, dt
+            for m in range(n_mesh):
+                _particle_mesh(
+                    i, m, position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
+                    material_id, pair_params, dt_s, vertices, faces, normals, grid_origin, cell_m,
+                    dims, cell_start[cell_base[m]:cell_base[m + 1]], cell_faces, center_b,
+                    center_w, bound_radius, wall_material, tol, position, rotation, v_origin,
+                    omega_wall, hist_count, hist_normal, hist_shear, hist_roll, partial[c, m],
+                    force_N, torque_Nm, contact_count, overlap_ratio, scratch, work,
                 )
-                # Torque about the centre: -R_i n × F plus the rolling torque.
-                tx = -r * (ny * fz - nz * fy) + mx
-                ty = -r * (nz * fx - nx * fz) + my
-                tz = -r * (nx * fy - ny * fx) + mz
-                fxi += fx
-                fyi += fy
-                fzi += fz
-                txi += tx
-                tyi += ty
-                tzi += tz
-                if slot < 0:
-                    for s in range(N_SLOTS):
-                        if not claimed[s] and hist_normal[i, s, 0] == 0.0 and (
-                            hist_normal[i, s, 1] == 0.0 and hist_normal[i, s, 2] == 0.0
-                        ):
-                            slot = s
-                            break
-                if slot >= 0:  # more than N_SLOTS distinct contacts: the extra has no memory
-                    claimed[slot] = True
-                    new_normal[slot, 0], new_normal[slot, 1], new_normal[slot, 2] = nbx, nby, nbz
-                    for a in range(3):
-                        new_shear[slot, a] = (rot[0, a] * shear[0] + rot[1, a] * shear[1]
-                                              + rot[2, a] * shear[2])
-                        new_roll[slot, a] = (rot[0, a] * roll[0] + rot[1, a] * roll[1]
-                                             + rot[2, a] * roll[2])
-                    n_new += 1
-            for s in range(N_SLOTS):
-                for a in range(3):
-                    hist_normal[i, s, a] = new_normal[s, a] if claimed[s] else 0.0
-                    hist_shear[i, s, a] = new_shear[s, a] if claimed[s] else 0.0
-                    hist_roll[i, s, a] = new_roll[s, a] if claimed[s] else 0.0
-            hist_count[i] = n_new
-            force_out[i, 0] += fxi
-            force_out[i, 1] += fyi
-            force_out[i, 2] += fzi
-            torque_out[i, 0] += txi
-            torque_out[i, 1] += tyi
-            torque_out[i, 2] += tzi
-            # Reaction on the mesh; angular momentum about the mesh origin is conserved:
-            # τ_mesh = -((x_i - origin) × F_i + τ_i), whatever contact point the law used.
-            wf[0] -= fxi
-            wf[1] -= fyi
-            wf[2] -= fzi
-            wf[3] -= py * fzi - pz * fyi + txi
-            wf[4] -= pz * fxi - px * fzi + tyi
-            wf[5] -= px * fyi - py * fxi + tzi
-        partial[c, :] = wf
+    for c in range(n_chunks):  # fixed order: the same sum on any number of threads
+        for m in range(n_mesh):
+            for a in range(6):
+                wrench_sum[m, a] += partial[c, m, a]
+    evaluations[0] += 1
+
+
+@njit(cache=True)
+def _particle_mesh(i, m, position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
+                   material_id, pair_params, dt_s, vertices, faces, normals, grid_origin, cell_m,
+                   dims, cell_start, cell_faces, center_b, center_w, bound_radius, wall_material,
+                   tol, position, rotation, v_origin, omega_wall, hist_count, hist_normal,
+                   hist_shear, hist_roll, wrench, force_N, torque_Nm, contact_count,
+                   overlap_ratio, scratch, work):
+    """Contacts of particle i with mesh m: forces on i, reaction into `wrench` (float64[6])."""
+    claimed, new_normal, new_shear, new_roll, pb, normal, v_rel, w_rel, shear, roll = work
+    cand_face, cand_q, cand_d2, cand_feature, keep = scratch
+    r = radius_m[i]
+    dx = position_m[i, 0] - center_w[m, 0]
+    dy = position_m[i, 1] - center_w[m, 1]
+    dz = position_m[i, 2] - center_w[m, 2]
+    if dx * dx + dy * dy + dz * dz > (bound_radius[m] + r) ** 2:
+        if hist_count[m, i] > 0:
+            _clear_history(hist_count, hist_normal, hist_shear, hist_roll, m, i)
+        return
+    rot = rotation[m]
+    px = position_m[i, 0] - position[m, 0]
+    py = position_m[i, 1] - position[m, 1]
+    pz = position_m[i, 2] - position[m, 2]
+    for a in range(3):
+        pb[a] = rot[0, a] * px + rot[1, a] * py + rot[2, a] * pz
+    n_cand = particle_contacts(pb, r, vertices, faces, normals, grid_origin[m], cell_m[m],
+                               dims[m], cell_start, cell_faces, tol[m], cand_face, cand_q,
+                               cand_d2, cand_feature, keep)
+    if n_cand == 0:
+        if hist_count[m, i] > 0:
+            _clear_history(hist_count, hist_normal, hist_shear, hist_roll, m, i)
+        return
+    params = pair_params[material_id[i], wall_material[m]]
+    w = angular_velocity_radps
+    claimed[:] = False
+    n_kept = 0
+    fxi = fyi = fzi = txi = tyi = tzi = 0.0
+    worst = overlap_ratio[i]
+    for k in range(n_cand):
+        if not keep[k]:
+            continue
+        d = math.sqrt(cand_d2[k])
+        if d > 0.0:
+            nbx = (pb[0] - cand_q[k, 0]) / d
+            nby = (pb[1] - cand_q[k, 1]) / d
+            nbz = (pb[2] - cand_q[k, 2]) / d
+        else:
+            f = cand_face[k]
+            nbx, nby, nbz = normals[f, 0], normals[f, 1], normals[f, 2]
+        slot = _match_slot(hist_normal[m, i], claimed, nbx, nby, nbz)
+        # World frame normal and springs (stored in the mesh frame; zero for a new contact).
+        for a in range(3):
+            normal[a] = rot[a, 0] * nbx + rot[a, 1] * nby + rot[a, 2] * nbz
+            shear[a] = 0.0
+            roll[a] = 0.0
+            if slot >= 0:
+                for b in range(3):
+                    shear[a] += rot[a, b] * hist_shear[m, i, slot, b]
+                    roll[a] += rot[a, b] * hist_roll[m, i, slot, b]
+        # Particle material point at c = x_i - R_i n against the wall's rigid motion
+        # v_wall(c) = v_origin + Ω × (c - origin) (conventions of dem.contact).
+        nx, ny, nz = normal[0], normal[1], normal[2]
+        ox, oy, oz = omega_wall[m, 0], omega_wall[m, 1], omega_wall[m, 2]
+        rx = px - r * nx
+        ry = py - r * ny
+        rz = pz - r * nz
+        v_rel[0] = (velocity_mps[i, 0] - r * (w[i, 1] * nz - w[i, 2] * ny)
+                    - v_origin[m, 0] - (oy * rz - oz * ry))
+        v_rel[1] = (velocity_mps[i, 1] - r * (w[i, 2] * nx - w[i, 0] * nz)
+                    - v_origin[m, 1] - (oz * rx - ox * rz))
+        v_rel[2] = (velocity_mps[i, 2] - r * (w[i, 0] * ny - w[i, 1] * nx)
+                    - v_origin[m, 2] - (ox * ry - oy * rx))
+        w_rel[0] = w[i, 0] - ox
+        w_rel[1] = w[i, 1] - oy
+        w_rel[2] = w[i, 2] - oz
+        overlap = r - d
+        fx, fy, fz, mx, my, mz = contact_force(overlap, normal, v_rel, w_rel, r, mass_kg[i], r,
+                                               params, shear, roll, dt_s)
+        fxi += fx
+        fyi += fy
+        fzi += fz
+        # Torque about the centre: (-R_i n) × F plus the rolling torque.
+        txi += mx - r * (ny * fz - nz * fy)
+        tyi += my - r * (nz * fx - nx * fz)
+        tzi += mz - r * (nx * fy - ny * fx)
+        n_kept += 1
+        worst = max(worst, overlap / r)
+        if slot < 0:
+            slot = _free_slot(hist_normal[m, i], claimed)
+        if slot >= 0:  # else more than N_SLOTS distinct contacts: this one has no memory
+            claimed[slot] = True
+            new_normal[slot, 0], new_normal[slot, 1], new_normal[slot, 2] = nbx, nby, nbz
+            for a in range(3):
+                new_shear[slot, a] = (rot[0, a] * shear[0] + rot[1, a] * shear[1]
+                                      + rot[2, a] * shear[2])
+                new_roll[slot, a] = (rot[0, a] * roll[0] + rot[1, a] * roll[1]
+                                     + rot[2, a] * roll[2])
+    n_slots = 0
+    for s in range(N_SLOTS):
+        n_slots += claimed[s]
+        for a in range(3):
+            hist_normal[m, i, s, a] = new_normal[s, a] if claimed[s] else 0.0
+            hist_shear[m, i, s, a] = new_shear[s, a] if claimed[s] else 0.0
+            hist_roll[m, i, s, a] = new_roll[s, a] if claimed[s] else 0.0
+    hist_count[m, i] = n_slots
+    force_N[i, 0] += fxi
+    force_N[i, 1] += fyi
+    force_N[i, 2] += fzi
+    torque_Nm[i, 0] += txi
+    torque_Nm[i, 1] += tyi
+    torque_Nm[i, 2] += tzi
+    contact_count[i] += n_kept
+    overlap_ratio[i] = worst
+    # Reaction on the mesh, conserving angular momentum about its origin whatever contact point
+    # the law used: τ_mesh = -((x_i - origin) × F_i + τ_i).
+    wrench[0] -= fxi
+    wrench[1] -= fyi
+    wrench[2] -= fzi
+    wrench[3] -= py * fzi - pz * fyi + txi
+    wrench[4] -= pz * fxi - px * fzi + tyi
+    wrench[5] -= px * fyi - py * fxi + tzi
+
+
+@njit(cache=True)
+def _match_slot(slot_normal, claimed, nx, ny, nz):
+    """Unclaimed slot whose stored normal is within MATCH_COSINE of (nx, ny, nz), or -1."""
+    slot = -1
+    best = MATCH_COSINE
+    for s in range(N_SLOTS):
+        if claimed[s]:
+            continue
+        cos = slot_normal[s, 0] * nx + slot_normal[s, 1] * ny + slot_normal[s, 2] * nz
+        if cos > best:
+            best = cos
+            slot = s
+    return slot
+
+
+@njit(cache=True)
+def _free_slot(slot_normal, claimed):
+    """First unclaimed slot that held no contact in the last step, or -1."""
+    for s in range(N_SLOTS):
+        if not claimed[s] and slot_normal[s, 0] == 0.0 and slot_normal[s, 1] == 0.0 and (
+                slot_normal[s, 2] == 0.0):
+            return s
+    return -1
+
+
+@njit(cache=True)
+def _clear_history(hist_count, hist_normal, hist_shear, hist_roll, m, i):
+    hist_count[m, i] = 0
+    hist_normal[m, i, :, :] = 0.0
+    hist_shear[m, i, :, :] = 0.0
+    hist_roll[m, i, :, :] = 0.0
 
 
 class MeshWall:
-    """A rigid triangle mesh moving with a prescribed pose and twist, colliding with particles.
+    """A rigid triangle mesh in its own frame, its faces binned for contact detection.
 
     Args:
-        name: wall name (used in error messages and by ``Simulation.mesh_wrench``).
+        name: wall name (``Simulation.set_mesh_motion`` / ``mesh_wrench``; error messages).
         vertices_m: float64[V,3] vertices in the mesh's own frame (m).
-        faces: int[F,3] vertex indices; shared vertices should be merged (trimesh does).
+        faces: int[F,3] vertex indices.
         material_id: row of the pair table for the mesh material.
         reach_m: largest particle radius that will touch the mesh (m); faces are binned for it.
         cell_m: bin edge (m); default 2 * reach_m.
@@ -299,7 +379,7 @@ class MeshWall:
 
     def __init__(self, name: str, vertices_m: np.ndarray, faces: np.ndarray, material_id: int,
                  reach_m: float, cell_m: float | None = None):
-        path = f"mesh {name!r}"
+        path = f"walls.{name}"
         vertices = np.ascontiguousarray(vertices_m, dtype=np.float64)
         faces = np.ascontiguousarray(faces, dtype=np.int64)
         if vertices.ndim != 2 or vertices.shape[1] != 3 or len(vertices) < 3:
@@ -320,19 +400,17 @@ class MeshWall:
                            vertices[faces[:, 2]] - vertices[faces[:, 0]])
         length = np.linalg.norm(normals, axis=1)
         self.face_normals = normals / np.where(length > 0, length, 1.0)[:, None]
-        lo, hi = vertices.min(axis=0), vertices.max(axis=0)
-        self.center_b = 0.5 * (lo + hi)
+        self.center_b = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
         self.bound_radius_m = float(np.linalg.norm(vertices - self.center_b, axis=1).max())
-        self._tol = ON_FACE_TOLERANCE * max(self.bound_radius_m, 1e-12)
-        self._bin(float(reach_m), cell_m)
-        self.set_motion(np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(3))
-        self._history_size = -1
-        self.reset_wrench()
+        self.tolerance_m = ON_FACE_TOLERANCE * max(self.bound_radius_m, 1e-12)
+        self.cell_request_m = cell_m
+        self.bin(float(reach_m))
 
     @classmethod
     def from_trimesh(cls, name: str, mesh: trimesh.Trimesh, material_id: int, reach_m: float,
                      cell_m: float | None = None) -> "MeshWall":
-        """Wall from a trimesh mesh in its own frame (e.g. from ``dem.geometry``)."""
+        """Wall from a trimesh mesh in its own frame (e.g. from ``dem.geometry``); shared
+        vertices are merged so that neighbouring faces meet exactly."""
         mesh = mesh.copy()
         mesh.merge_vertices()
         return cls(name, mesh.vertices, mesh.faces, material_id, reach_m, cell_m)
@@ -344,152 +422,177 @@ class MeshWall:
         try:
             mesh = trimesh.load(str(path), force="mesh")
         except (OSError, ValueError) as error:
-            raise InputError(f"mesh {name!r}.file", f"cannot read {str(path)!r}: {error}") from None
+            raise InputError(f"walls.{name}.file", f"cannot read {str(path)!r}: {error}") from None
+        if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+            raise InputError(f"walls.{name}.file", f"{str(path)!r} holds no triangles")
         mesh.apply_scale(scale_to_m)
         return cls.from_trimesh(name, mesh, material_id, reach_m, cell_m)
 
-    def _bin(self, reach_m: float, cell_m: float | None) -> None:
+    def bin(self, reach_m: float) -> None:
+        """(Re)bin the faces for spheres of radius up to `reach_m` (m)."""
         self.reach_m = reach_m
-        self._cell_request_m = cell_m
-        origin, cell, dims, start, listed = mg.bin_faces(
-            self.vertices_m, self.faces, reach_m, cell_m if cell_m else 2.0 * reach_m
-        )
-        self._grid = (origin, cell, dims, start, listed)
-        self._max_bin = max(int(np.diff(start).max()), 1)
+        cell = self.cell_request_m if self.cell_request_m else 2.0 * reach_m
+        self.grid = mg.bin_faces(self.vertices_m, self.faces, reach_m, cell)
+        self.max_bin = max(int(np.diff(self.grid[3]).max()), 1)
 
-    def set_motion(self, position_m, quaternion_wxyz, linear_velocity_mps,
+
+def _stack(arrays: list[np.ndarray], empty_shape: tuple, dtype) -> np.ndarray:
+    """Concatenate along axis 0 (an empty array of `empty_shape` when there are none)."""
+    if not arrays:
+        return np.zeros(empty_shape, dtype=dtype)
+    return np.ascontiguousarray(np.concatenate(arrays), dtype=dtype)
+
+
+class MeshSet:
+    """All mesh walls of a simulation packed for the kernels, with motion, history and wrench.
+
+    Args:
+        walls: the walls, in the order of their index k.
+        n_particles: number of particles (history rows).
+        max_radius_m: largest particle radius; walls binned for less are rebinned.
+
+    Attributes (the kernels' tuples, updated in place):
+        geometry: (vertices[V,3], faces[F,3], normals[F,3], grid_origin[K,3], cell_m[K],
+            dims[K,3], cell_base[K+1], cell_start[C+K], cell_faces[L], center_b[K,3],
+            bound_radius[K], material[K], tol[K], max_bin), mesh frame, m.
+        motion: (position_m[K,3], quaternion_wxyz[K,4], rotation[K,3,3],
+            linear_velocity_mps[K,3], angular_velocity_radps[K,3]), world frame.
+        history: (count[K,n], normal[K,n,S,3], shear_m[K,n,S,3], roll_Nm[K,n,S,3]).
+        wrench: (partial[chunks,K,6], sum[K,6], evaluations[1]).
+    """
+
+    def __init__(self, walls: list[MeshWall], n_particles: int, max_radius_m: float):
+        names = [w.name for w in walls]
+        if len(set(names)) != len(names):
+            raise InputError("walls", f"mesh names must be unique, got {names}")
+        self.names = names
+        self.walls = list(walls)
+        for wall in self.walls:
+            if wall.reach_m < max_radius_m:
+                wall.bin(max_radius_m)
+        k = len(walls)
+        v_base = np.cumsum([0] + [len(w.vertices_m) for w in walls])
+        f_base = np.cumsum([0] + [len(w.faces) for w in walls])
+        l_base = np.cumsum([0] + [len(w.grid[4]) for w in walls])
+        self.geometry = (
+            _stack([w.vertices_m for w in walls], (0, 3), np.float64),
+            _stack([w.faces + v_base[j] for j, w in enumerate(walls)], (0, 3), np.int64),
+            _stack([w.face_normals for w in walls], (0, 3), np.float64),
+            np.array([w.grid[0] for w in walls], dtype=np.float64).reshape(k, 3),
+            np.array([w.grid[1] for w in walls], dtype=np.float64),
+            np.array([w.grid[2] for w in walls], dtype=np.int64).reshape(k, 3),
+            np.cumsum([0] + [len(w.grid[3]) for w in walls]).astype(np.int64),
+            _stack([w.grid[3] + l_base[j] for j, w in enumerate(walls)], (0,), np.int64),
+            _stack([w.grid[4] + f_base[j] for j, w in enumerate(walls)], (0,), np.int64),
+            np.array([w.center_b for w in walls], dtype=np.float64).reshape(k, 3),
+            np.array([w.bound_radius_m for w in walls], dtype=np.float64),
+            np.array([w.material_id for w in walls], dtype=np.int64),
+            np.array([w.tolerance_m for w in walls], dtype=np.float64),
+            max([w.max_bin for w in walls], default=1),
+        )
+        identity = np.tile([1.0, 0.0, 0.0, 0.0], (k, 1))
+        self.motion = (np.zeros((k, 3)), identity, np.tile(np.eye(3), (k, 1, 1)),
+                       np.zeros((k, 3)), np.zeros((k, 3)))
+        self.history = (np.zeros((k, n_particles), np.int64),
+                        np.zeros((k, n_particles, N_SLOTS, 3)),
+                        np.zeros((k, n_particles, N_SLOTS, 3)),
+                        np.zeros((k, n_particles, N_SLOTS, 3)))
+        n_chunks = (n_particles + CHUNK - 1) // CHUNK
+        self.wrench = (np.zeros((n_chunks, k, 6)), np.zeros((k, 6)), np.zeros(1, np.int64))
+
+    def index(self, name: str) -> int:
+        """Index k of the mesh called `name`; InputError listing the names if unknown."""
+        if name not in self.names:
+            raise InputError("mesh", f"no mesh called {name!r}; meshes: {', '.join(self.names)}")
+        return self.names.index(name)
+
+    def set_motion(self, name: str, position_m, quaternion_wxyz, linear_velocity_mps,
                    angular_velocity_radps) -> None:
-        """Pose of the mesh frame (origin, unit quaternion w,x,y,z) and its twist (world frame).
+        """Pose (frame origin, quaternion w,x,y,z) and twist of a mesh, world frame.
 
-        `linear_velocity_mps` is the velocity of the frame origin; a mesh point p moves with
-        v_origin + ω × (p - origin).
+        `linear_velocity_mps` is the velocity of the frame origin: a mesh point p moves with
+        v_origin + ω × (p - origin). The mesh keeps this twist until the next call.
         """
-        q = np.asarray(quaternion_wxyz, dtype=np.float64)
-        values = (position_m, q, linear_velocity_mps, angular_velocity_radps)
-        names = ("position_m", "quaternion_wxyz", "linear_velocity_mps", "angular_velocity_radps")
-        for value, key, size in zip(values, names, (3, 4, 3, 3)):
-            value = np.asarray(value, dtype=np.float64)
+        k = self.index(name)
+        values = [np.asarray(v, dtype=np.float64) for v in
+                  (position_m, quaternion_wxyz, linear_velocity_mps, angular_velocity_radps)]
+        keys = ("position_m", "quaternion_wxyz", "linear_velocity_mps", "angular_velocity_radps")
+        for value, key, size in zip(values, keys, (3, 4, 3, 3)):
             if value.shape != (size,) or not np.all(np.isfinite(value)):
-                raise InputError(f"mesh {self.name!r}.{key}", f"{value!r}; expected {size} "
-                                 "finite numbers")
-        if not np.linalg.norm(q) > 0:
-            raise InputError(f"mesh {self.name!r}.quaternion_wxyz", "zero quaternion")
-        self.position_m = np.array(position_m, dtype=np.float64)
-        self.quaternion_wxyz = q / np.linalg.norm(q)
-        self.linear_velocity_mps = np.array(linear_velocity_mps, dtype=np.float64)
-        self.angular_velocity_radps = np.array(angular_velocity_radps, dtype=np.float64)
-        self.rotation = mg.rotation_matrix(self.quaternion_wxyz)
+                raise InputError(f"mesh {name!r}.{key}",
+                                 f"{value.tolist()!r}; expected {size} finite numbers")
+        if not np.linalg.norm(values[1]) > 0:
+            raise InputError(f"mesh {name!r}.quaternion_wxyz", "zero quaternion")
+        position, quaternion, rotation, linear, angular = self.motion
+        position[k] = values[0]
+        quaternion[k] = values[1] / np.linalg.norm(values[1])
+        rotation[k] = mg.rotation_matrix(quaternion[k])
+        linear[k] = values[2]
+        angular[k] = values[3]
 
-    def advance_pose(self, dt_s: float) -> None:
-        """Move the frame for `dt_s` at its current (constant) linear and angular velocity."""
-        self.position_m = self.position_m + self.linear_velocity_mps * dt_s
-        self.quaternion_wxyz = mg.integrate_quaternion(
-            self.quaternion_wxyz, self.angular_velocity_radps, dt_s
-        )
-        self.rotation = mg.rotation_matrix(self.quaternion_wxyz)
-
-    def world_vertices(self) -> np.ndarray:
-        """Vertices float64[V,3] at the current pose, world frame (m); for output and plots."""
-        return self.vertices_m @ self.rotation.T + self.position_m
-
-    def _ensure_history(self, n_particles: int) -> None:
-        if self._history_size != n_particles:
-            self.history_count = np.zeros(n_particles, dtype=np.int64)
-            self.history_normal = np.zeros((n_particles, N_SLOTS, 3))
-            self.history_shear_m = np.zeros((n_particles, N_SLOTS, 3))
-            self.history_roll_Nm = np.zeros((n_particles, N_SLOTS, 3))
-            self._history_size = n_particles
+    def advance(self, dt_s: float) -> None:
+        """Move all meshes for `dt_s` with their twist (``advance_poses``)."""
+        advance_poses(self.motion, dt_s)
 
     def add_forces(self, position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
-                   material_id, pair_params, dt_s, force_N, torque_Nm, max_radius_m=None):
-        """Add this mesh's contact forces and torques to the particle accumulators.
-
-        Args:
-            position_m, velocity_mps, angular_velocity_radps: float64[n,3] particle state.
-            radius_m, mass_kg: float64[n]; material_id: int[n].
-            pair_params: the ``dem.materials`` pair table [M, M, N_PAIR_PARAMS].
-            dt_s: time step (s), for the tangential spring increment.
-            force_N, torque_Nm: float64[n,3] accumulators, added to (torque about the centre).
-            max_radius_m: largest radius if the caller knows it (saves an O(n) max per call).
-
-        Returns:
-            (force_N[3], torque_Nm[3]): the particles' wrench on the mesh in this evaluation,
-            world frame, torque about the mesh frame origin. Also summed for ``mean_wrench``.
-        """
-        n = len(radius_m)
-        r_max = float(np.max(radius_m)) if max_radius_m is None else float(max_radius_m)
-        if r_max > self.reach_m:
-            self._bin(r_max, self._cell_request_m)
-        self._ensure_history(n)
-        n_chunks = (n + CHUNK - 1) // CHUNK
-        partial = np.zeros((n_chunks, 6))
-        center_w = self.rotation @ self.center_b + self.position_m
-        origin, cell, dims, start, listed = self._grid
-        _mesh_forces(
-            position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg, material_id,
-            self.rotation, self.position_m, self.linear_velocity_mps,
-            self.angular_velocity_radps, center_w, self.bound_radius_m, self.material_id,
-            pair_params, dt_s, self.vertices_m, self.faces, self.face_normals, origin, cell, dims,
-            start, listed, self._tol, self._max_bin, self.history_count, self.history_normal,
-            self.history_shear_m, self.history_roll_Nm, force_N, torque_Nm, partial,
-        )
-        wrench = np.zeros(6)
-        for c in range(n_chunks):  # fixed order: same sum on any number of threads
-            wrench += partial[c]
-        self._wrench_sum += wrench
-        self._wrench_count += 1
-        return wrench[:3].copy(), wrench[3:].copy()
+                   material_id, active, pair_params, dt_s, force_N, torque_Nm, contact_count,
+                   overlap_ratio) -> np.ndarray:
+        """``mesh_forces`` on these meshes; returns this evaluation's wrench float64[K, 6]."""
+        before = self.wrench[1].copy()
+        mesh_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
+                    material_id, active, pair_params, dt_s, self.geometry, self.motion,
+                    self.history, self.wrench, force_N, torque_Nm, contact_count, overlap_ratio)
+        return self.wrench[1] - before
 
     def reset_wrench(self) -> None:
-        """Forget the wrench summed so far (call at the start of each ``Simulation.step``)."""
-        self._wrench_sum = np.zeros(6)
-        self._wrench_count = 0
+        """Forget the wrench summed so far (call at the start of ``Simulation.step``)."""
+        self.wrench[1][:] = 0.0
+        self.wrench[2][:] = 0
 
-    def mean_wrench(self) -> tuple[np.ndarray, np.ndarray]:
-        """Wrench on the mesh averaged over the force evaluations since ``reset_wrench``."""
-        mean = self._wrench_sum / max(self._wrench_count, 1)
+    def mean_wrench(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(force_N[3], torque_Nm[3]) of the particles on mesh `name`, averaged over the force
+        evaluations since ``reset_wrench``; world frame, torque about the mesh frame origin."""
+        mean = self.wrench[1][self.index(name)] / max(int(self.wrench[2][0]), 1)
         return mean[:3].copy(), mean[3:].copy()
 
-    def contacts(self, position_m, radius_m):
-        """Distinct contacts of each sphere, for inspection and tests (not used when stepping).
+    def world_vertices(self, name: str) -> np.ndarray:
+        """Vertices float64[V,3] of mesh `name` at its current pose, world frame (m)."""
+        k = self.index(name)
+        return self.walls[k].vertices_m @ self.motion[2][k].T + self.motion[0][k]
+
+    def contacts(self, name: str, position_m, radius_m) -> list:
+        """Distinct contacts of spheres with mesh `name` at its pose (inspection and tests).
 
         Returns:
-            list over particles of lists of (face, feature, closest_point_world_m[3], overlap_m).
+            list over spheres of lists of (face, feature, closest_point_world_m[3], overlap_m).
         """
-        origin, cell, dims, start, listed = self._grid
-        k = self._max_bin
-        scratch = (np.empty(k, np.int64), np.empty((k, 3)), np.empty(k), np.empty(k, np.int64),
-                   np.empty(k, np.bool_))
-        out = []
+        k = self.index(name)
+        wall = self.walls[k]
+        origin, rotation = self.motion[0][k], self.motion[2][k]
+        size = wall.max_bin
+        scratch = (np.empty(size, np.int64), np.empty((size, 3)), np.empty(size),
+                   np.empty(size, np.int64), np.empty(size, np.bool_))
+        found = []
         for p, r in zip(np.atleast_2d(position_m), np.atleast_1d(radius_m)):
-            pb = self.rotation.T @ (np.asarray(p, dtype=np.float64) - self.position_m)
-            n = particle_contacts(pb, float(r), self.vertices_m, self.faces, self.face_normals,
-                                  origin, cell, dims, start, listed, self._tol, *scratch)
+            pb = rotation.T @ (np.asarray(p, dtype=np.float64) - origin)
+            n = particle_contacts(pb, float(r), wall.vertices_m, wall.faces, wall.face_normals,
+                                  *wall.grid, wall.tolerance_m, *scratch)
             face, q, d2, feature, keep = scratch
-            out.append([(int(face[j]), int(feature[j]), self.rotation @ q[j] + self.position_m,
-                         float(r) - math.sqrt(d2[j])) for j in range(n) if keep[j]])
-        return out
+            found.append([(int(face[j]), int(feature[j]), rotation @ q[j] + origin,
+                           float(r) - math.sqrt(d2[j])) for j in range(n) if keep[j]])
+        return found
 
     def checkpoint(self) -> dict[str, np.ndarray]:
-        """Arrays for an exact resume: pose, twist and tangential history."""
-        self._ensure_history(max(self._history_size, 0))
-        return {
-            "pose": np.concatenate([self.position_m, self.quaternion_wxyz]),
-            "twist": np.concatenate([self.linear_velocity_mps, self.angular_velocity_radps]),
-            "history_count": self.history_count.copy(),
-            "history_normal": self.history_normal.copy(),
-            "history_shear_m": self.history_shear_m.copy(),
-            "history_roll_Nm": self.history_roll_Nm.copy(),
-        }
+        """Arrays for an exact resume: motion, history, wrench sums."""
+        arrays = {f"mesh_motion_{j}": a for j, a in enumerate(self.motion)}
+        arrays.update({f"mesh_history_{j}": a for j, a in enumerate(self.history)})
+        arrays.update({f"mesh_wrench_{j}": a for j, a in enumerate(self.wrench[1:], start=1)})
+        return {key: value.copy() for key, value in arrays.items()}
 
     def restore(self, data: dict[str, np.ndarray]) -> None:
-        """Inverse of ``checkpoint``."""
-        pose, twist = data["pose"], data["twist"]
-        self.set_motion(pose[:3], pose[3:], twist[:3], twist[3:])
-        self.quaternion_wxyz = np.array(pose[3:], dtype=np.float64)  # bit-exact, no renormalising
-        self.rotation = mg.rotation_matrix(self.quaternion_wxyz)
-        self.history_count = np.array(data["history_count"])
-        self.history_normal = np.array(data["history_normal"])
-        self.history_shear_m = np.array(data["history_shear_m"])
-        self.history_roll_Nm = np.array(data["history_roll_Nm"])
-        self._history_size = len(self.history_count)
+        """Inverse of ``checkpoint`` (copies into the existing arrays)."""
+        groups = (("mesh_motion_", self.motion, 0), ("mesh_history_", self.history, 0),
+                  ("mesh_wrench_", self.wrench, 1))
+        for prefix, arrays, first in groups:
+            for j in range(first, len(arrays)):
+                arrays[j][...] = data[f"{prefix}{j}"]

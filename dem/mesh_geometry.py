@@ -82,46 +82,54 @@ def closest_point_on_triangle(px, py, pz, a, b, c):
     )
 
 
-def rotation_matrix(quaternion_wxyz: np.ndarray) -> np.ndarray:
-    """Rotation matrix float64[3,3] of a unit quaternion (w, x, y, z), MuJoCo order.
+@njit(cache=True)
+def rotation_matrix(quaternion_wxyz):
+    """Rotation matrix float64[3,3] of a quaternion (w, x, y, z), MuJoCo order.
 
     The quaternion is normalised first; body-to-world: ``x_world = R @ x_body + position``.
     """
-    w, x, y, z = np.asarray(quaternion_wxyz, dtype=np.float64) / np.linalg.norm(quaternion_wxyz)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    norm = math.sqrt(quaternion_wxyz[0] ** 2 + quaternion_wxyz[1] ** 2
+                     + quaternion_wxyz[2] ** 2 + quaternion_wxyz[3] ** 2)
+    w = quaternion_wxyz[0] / norm
+    x = quaternion_wxyz[1] / norm
+    y = quaternion_wxyz[2] / norm
+    z = quaternion_wxyz[3] / norm
+    out = np.empty((3, 3))
+    out[0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    out[0, 1] = 2.0 * (x * y - w * z)
+    out[0, 2] = 2.0 * (x * z + w * y)
+    out[1, 0] = 2.0 * (x * y + w * z)
+    out[1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    out[1, 2] = 2.0 * (y * z - w * x)
+    out[2, 0] = 2.0 * (x * z - w * y)
+    out[2, 1] = 2.0 * (y * z + w * x)
+    out[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+    return out
 
 
-def integrate_quaternion(
-    quaternion_wxyz: np.ndarray, angular_velocity_radps: np.ndarray, dt_s: float
-) -> np.ndarray:
-    """Quaternion after rotating for `dt_s` at constant world-frame angular velocity (exact).
+@njit(cache=True)
+def integrate_quaternion(quaternion_wxyz, angular_velocity_radps, dt_s):
+    """Unit quaternion after turning for `dt_s` at constant world-frame angular velocity (exact).
 
     q(t + dt) = exp(ω dt / 2) ⊗ q(t), with ω in the world frame (left multiplication).
     """
-    omega = np.asarray(angular_velocity_radps, dtype=np.float64)
-    angle = float(np.linalg.norm(omega)) * dt_s
-    q = np.asarray(quaternion_wxyz, dtype=np.float64)
-    if angle == 0.0:
-        return q / np.linalg.norm(q)
-    axis = omega / np.linalg.norm(omega)
-    s = math.sin(0.5 * angle)
-    rw, rx, ry, rz = math.cos(0.5 * angle), axis[0] * s, axis[1] * s, axis[2] * s
-    w, x, y, z = q
-    out = np.array(
-        [
-            rw * w - rx * x - ry * y - rz * z,
-            rw * x + rx * w + ry * z - rz * y,
-            rw * y - rx * z + ry * w + rz * x,
-            rw * z + rx * y - ry * x + rz * w,
-        ]
-    )
-    return out / np.linalg.norm(out)
+    wx, wy, wz = angular_velocity_radps[0], angular_velocity_radps[1], angular_velocity_radps[2]
+    rate = math.sqrt(wx * wx + wy * wy + wz * wz)
+    w, x, y, z = quaternion_wxyz[0], quaternion_wxyz[1], quaternion_wxyz[2], quaternion_wxyz[3]
+    out = np.empty(4)
+    if rate * dt_s == 0.0:
+        out[0], out[1], out[2], out[3] = w, x, y, z
+    else:
+        s = math.sin(0.5 * rate * dt_s) / rate
+        rw, rx, ry, rz = math.cos(0.5 * rate * dt_s), wx * s, wy * s, wz * s
+        out[0] = rw * w - rx * x - ry * y - rz * z
+        out[1] = rw * x + rx * w + ry * z - rz * y
+        out[2] = rw * y - rx * z + ry * w + rz * x
+        out[3] = rw * z + rx * y - ry * x + rz * w
+    norm = math.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
+    for a in range(4):
+        out[a] /= norm
+    return out
 
 
 @njit(cache=True)
@@ -142,15 +150,11 @@ def _bin_pass(vertices, faces, origin, cell_m, dims, reach_m, cell_start, cell_f
         a = vertices[faces[f, 0]]
         b = vertices[faces[f, 1]]
         c = vertices[faces[f, 2]]
-        i0, i1 = _cell_range(
-            min(a[0], b[0], c[0]) - reach_m, max(a[0], b[0], c[0]) + reach_m, origin, cell_m, dims, 0
-        )
-        j0, j1 = _cell_range(
-            min(a[1], b[1], c[1]) - reach_m, max(a[1], b[1], c[1]) + reach_m, origin, cell_m, dims, 1
-        )
-        k0, k1 = _cell_range(
-            min(a[2], b[2], c[2]) - reach_m, max(a[2], b[2], c[2]) + reach_m, origin, cell_m, dims, 2
-        )
+        lo = np.minimum(np.minimum(a, b), c) - reach_m
+        hi = np.maximum(np.maximum(a, b), c) + reach_m
+        i0, i1 = _cell_range(lo[0], hi[0], origin, cell_m, dims, 0)
+        j0, j1 = _cell_range(lo[1], hi[1], origin, cell_m, dims, 1)
+        k0, k1 = _cell_range(lo[2], hi[2], origin, cell_m, dims, 2)
         for i in range(i0, i1 + 1):
             cx = origin[0] + (i + 0.5) * cell_m
             for j in range(j0, j1 + 1):

@@ -3,7 +3,7 @@
 import numpy as np
 import trimesh
 
-from dem.mesh_contact import MeshWall
+from dem.mesh_contact import MeshSet, MeshWall
 from dem.mesh_geometry import closest_point_on_triangle
 
 
@@ -31,10 +31,16 @@ def _brute_force_closest(vertices, faces, points):
     return np.array(closest), np.array(distance)
 
 
+def _contacts(wall, points, radius):
+    """Distinct contacts of spheres of `radius` at `points` with `wall` (at the identity pose)."""
+    return MeshSet([wall], len(points), radius).contacts(wall.name, points,
+                                                         np.full(len(points), radius))
+
+
 def _single_contact_overlaps(wall, points, radius):
     """Overlap of the one contact each sphere must have; fails if a sphere has 0 or >1."""
     overlaps = []
-    for found in wall.contacts(points, np.full(len(points), radius)):
+    for found in _contacts(wall, points, radius):
         assert len(found) == 1, found
         overlaps.append(found[0][3])
     return np.array(overlaps)
@@ -80,7 +86,7 @@ def test_convex_mesh_gives_one_contact_at_the_global_closest_point():
     directions /= np.linalg.norm(directions, axis=1)[:, None]
     points = directions * (0.004 + rng.uniform(0.0, 5.5e-4, 300))[:, None]
     closest, distance = _brute_force_closest(mesh.vertices, mesh.faces, points)
-    found = wall.contacts(points, np.full(len(points), radius))
+    found = _contacts(wall, points, radius)
     for pts, near, dist, contacts in zip(points, closest, distance, found):
         if dist >= radius:
             assert contacts == []
@@ -97,11 +103,11 @@ def test_concave_corner_keeps_both_walls_and_convex_box_edge_only_one():
     # the contact is the edge point (or the face point if beside it), once.
     edge_points = np.array([[0.0053, 0.0053, 0.0], [0.0049, 0.0053, 0.001],
                             [0.0052, 0.0052, 0.0052]])
-    assert [len(c) for c in wall.contacts(edge_points, np.full(3, radius))] == [1, 1, 1]
+    assert [len(c) for c in _contacts(wall, edge_points, radius)] == [1, 1, 1]
     # Inside the box (the box walls seen from within form concave corners): near an edge the
     # sphere touches two walls, near a corner three, each once.
     inner = np.array([[0.0047, 0.0047, 0.0], [0.0047, 0.0047, 0.0047], [0.0, 0.0, 0.0047]])
-    found = wall.contacts(inner, np.full(3, radius))
+    found = _contacts(wall, inner, radius)
     assert [len(c) for c in found] == [2, 3, 1]
     for contacts in found:
         np.testing.assert_allclose([c[3] for c in contacts], radius - 3e-4, rtol=1e-9)

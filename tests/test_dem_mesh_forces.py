@@ -8,7 +8,7 @@ import trimesh
 
 from dem.contact import contact_force
 from dem.materials import build_tables
-from dem.mesh_contact import MeshWall
+from dem.mesh_contact import MeshSet, MeshWall
 
 RADIUS = 5e-4
 DENSITY = 6000.0
@@ -43,7 +43,7 @@ def _grid_square(n, size=0.01, z=0.0):
 class _Spheres:
     """Equal YSZ spheres, velocity-Verlet (eq. 4.1-4.4), mesh walls as the only forces."""
 
-    def __init__(self, position, velocity, omega=None):
+    def __init__(self, walls, position, velocity, omega=None):
         self.x = np.array(position, dtype=np.float64).reshape(-1, 3)
         self.v = np.array(velocity, dtype=np.float64).reshape(-1, 3)
         n = len(self.x)
@@ -51,24 +51,29 @@ class _Spheres:
         self.r = np.full(n, RADIUS)
         self.m = np.full(n, MASS)
         self.mat = np.full(n, YSZ, dtype=np.int32)
+        self.meshes = MeshSet(walls, n, RADIUS)
 
-    def forces(self, walls, params, dt):
+    def contacts(self, k=0):
+        """Number of history slots in use per particle with mesh k (its distinct contacts)."""
+        return self.meshes.history[0][k]
+
+    def forces(self, params, dt):
+        """Forces, torques and the wrench [K, 6] of the particles on the meshes."""
         f, t = np.zeros_like(self.x), np.zeros_like(self.x)
-        wrench = np.zeros(6)
-        for wall in walls:
-            force, torque = wall.add_forces(self.x, self.v, self.w, self.r, self.m, self.mat,
-                                            params, dt, f, t)
-            wrench += np.concatenate([force, torque])
-        return f, t, wrench
+        count = np.zeros(len(self.x), np.int32)
+        ratio = np.zeros(len(self.x))
+        wrench = self.meshes.add_forces(self.x, self.v, self.w, self.r, self.m, self.mat,
+                                        np.ones(len(self.x), bool), params, dt, f, t, count,
+                                        ratio)
+        return f, t, wrench.sum(axis=0)
 
-    def step(self, walls, params, dt, f, t):
+    def step(self, params, dt, f, t):
         """One step; returns the new forces, torques and the particles' wrench on the walls."""
         self.v += 0.5 * dt * f / self.m[:, None]
         self.w += 0.5 * dt * t / INERTIA
         self.x += dt * self.v
-        for wall in walls:
-            wall.advance_pose(dt)
-        f, t, wrench = self.forces(walls, params, dt)
+        self.meshes.advance(dt)
+        f, t, wrench = self.forces(params, dt)
         self.v += 0.5 * dt * f / self.m[:, None]
         self.w += 0.5 * dt * t / INERTIA
         return f, t, wrench
@@ -93,8 +98,8 @@ def test_resting_sphere_over_shared_edge_or_vertex_feels_one_plane_contact(pair_
     expected = _plane_force(height, np.zeros(3), pair_params[YSZ, AL], np.zeros(3), np.zeros(3),
                             1e-7)
     for x, y in spots:
-        s = _Spheres([x, y, height], [0.0, 0.0, 0.0])
-        f, t, wrench = s.forces([wall], pair_params, 1e-7)
+        s = _Spheres([wall], [x, y, height], [0.0, 0.0, 0.0])
+        f, t, wrench = s.forces(pair_params, 1e-7)
         # One contact: the plane force to round-off (two contacts would double it).
         np.testing.assert_allclose(f[0], expected[:3], rtol=1e-12, atol=1e-12 * expected[2])
         np.testing.assert_allclose(wrench[:3], -f[0], rtol=1e-15)
@@ -108,11 +113,11 @@ def test_sphere_sliding_across_many_edges_feels_the_plane_force_history(pair_par
     wall = MeshWall("floor", *_grid_square(8), AL, reach_m=RADIUS)
     height = RADIUS - 1e-6
     velocity = np.array([0.3, 0.17, 0.0])
-    s = _Spheres([1.0e-3, 1.3e-3, height], velocity)
+    s = _Spheres([wall], [1.0e-3, 1.3e-3, height], velocity)
     shear, roll = np.zeros(3), np.zeros(3)
     for _ in range(60000 // 60):
         s.x[0] += velocity * 60 * dt  # 6 µm per step: crosses an edge every few steps
-        f, _, _ = s.forces([wall], pair_params, dt)
+        f, _, _ = s.forces(pair_params, dt)
         ref = _plane_force(height, velocity, pair_params[YSZ, AL], shear, roll, dt)
         np.testing.assert_allclose(f[0], ref[:3], rtol=1e-9, atol=1e-9 * ref[2])
     assert s.x[0, 0] > 2.5e-3  # it crossed several cells
@@ -125,15 +130,15 @@ def test_drop_on_mesh_floor_rebounds_as_on_the_infinite_plane(pair_params, n_cel
     wall = MeshWall("floor", *_grid_square(n_cells), AL, reach_m=RADIUS)
     # Centre above a shared vertex (n = 8) or the shared diagonal (n = 1).
     x0 = 0.005 if n_cells == 8 else 0.004
-    s = _Spheres([x0, x0, RADIUS + 1e-7], [0.0, 0.0, -speed])
-    f, t, _ = s.forces([wall], pair_params, dt)
+    s = _Spheres([wall], [x0, x0, RADIUS + 1e-7], [0.0, 0.0, -speed])
+    f, t, _ = s.forces(pair_params, dt)
     # Reference: the same integrator with the plane force of dem.contact.
     z, vz, shear, roll = RADIUS + 1e-7, -speed, np.zeros(3), np.zeros(3)
     fz = 0.0
     touching_mesh = touching_plane = 0
     for _ in range(20000):
-        f, t, _ = s.step([wall], pair_params, dt, f, t)
-        touching_mesh += wall.history_count[0] > 0
+        f, t, _ = s.step(pair_params, dt, f, t)
+        touching_mesh += s.contacts()[0] > 0
         vz += 0.5 * dt * fz / MASS
         z += dt * vz
         fz = 0.0
@@ -168,16 +173,16 @@ def test_spinning_paddle_flings_a_particle_with_its_surface_speed(pair_params):
     dt = 2e-8
     r_hit = 0.006
     wall = MeshWall.from_trimesh("paddle", _paddle(), AL, reach_m=RADIUS)
-    wall.set_motion([0, 0, 0], [1, 0, 0, 0], [0, 0, 0], [0, 0, omega])
-    s = _Spheres([r_hit, 5e-4 + RADIUS + 1e-6, 0.0], [0.0, 0.0, 0.0])
-    f, t, _ = s.forces([wall], pair_params, dt)
+    s = _Spheres([wall], [r_hit, 5e-4 + RADIUS + 1e-6, 0.0], [0.0, 0.0, 0.0])
+    s.meshes.set_motion("paddle", [0, 0, 0], [1, 0, 0, 0], [0, 0, 0], [0, 0, omega])
+    f, t, _ = s.forces(pair_params, dt)
     contact_steps = 0
     torque_impulse = 0.0
     for _ in range(5000):
-        f, t, wrench = s.step([wall], pair_params, dt, f, t)
+        f, t, wrench = s.step(pair_params, dt, f, t)
         torque_impulse += wrench[5] * dt
-        contact_steps += wall.history_count[0] > 0
-        if contact_steps and wall.history_count[0] == 0:
+        contact_steps += s.contacts()[0] > 0
+        if contact_steps and s.contacts()[0] == 0:
             break
     assert contact_steps > 50
     expected = (1.0 + 0.6424) * omega * r_hit
@@ -198,24 +203,25 @@ def test_impulse_on_particles_equals_minus_impulse_on_mesh_over_a_pass(pair_para
     # A spinning, plunging paddle sweeps through a few spheres with friction and rolling
     # resistance; what the particles gain in linear and angular momentum about the paddle
     # origin (it moves along the spin axis, so r × F about the moving origin and about the
-    # start differ only by a z-offset × F, a relative 2e-5 here) is what the mesh wrench takes away, to 1 %.
+    # start differ only by a z-offset × F, a relative 2e-5 here) is what the mesh wrench takes
+    # away, to 1 %.
     omega = 3000.0 * 2.0 * math.pi / 60.0
     dt = 5e-8
     wall = MeshWall.from_trimesh("paddle", _paddle(), AL, reach_m=RADIUS)
-    wall.set_motion([0, 0, 0], [1, 0, 0, 0], [0, 0, -0.002], [0, 0, omega])
     rng = np.random.default_rng(7)
     gaps = rng.uniform(1e-6, 2e-5, 4)
     pos = np.column_stack([[0.004, 0.0055, 0.007, 0.0085], 5e-4 + RADIUS + gaps,
                            rng.uniform(-0.0015, 0.0015, 4)])
-    s = _Spheres(pos, rng.normal(0, 0.05, (4, 3)), rng.normal(0, 50, (4, 3)))
+    s = _Spheres([wall], pos, rng.normal(0, 0.05, (4, 3)), rng.normal(0, 50, (4, 3)))
+    s.meshes.set_motion("paddle", [0, 0, 0], [1, 0, 0, 0], [0, 0, -0.002], [0, 0, omega])
     p0 = MASS * s.v.sum(axis=0)
     l0 = (MASS * np.cross(s.x, s.v) + INERTIA * s.w).sum(axis=0)
-    f, t, _ = s.forces([wall], pair_params, dt)
+    f, t, _ = s.forces(pair_params, dt)
     impulse = np.zeros(6)
     touched = np.zeros(4, dtype=bool)
     for _ in range(4000):
         f_prev = f
-        f, t, wrench = s.step([wall], pair_params, dt, f, t)
+        f, t, wrench = s.step(pair_params, dt, f, t)
         touched |= np.any(f != 0.0, axis=1)
         impulse += wrench * dt
         if touched.all() and not np.any(f) and not np.any(f_prev):
@@ -236,19 +242,20 @@ def test_mesh_moving_against_a_resting_sphere_equals_sphere_moving_against_mesh(
     vertices, faces = _grid_square(4, z=0.0)
     start = np.array([0.004, 0.006, RADIUS + 2e-6])
     moving = MeshWall("moving", vertices, faces, AL, reach_m=RADIUS)
-    moving.set_motion([0, 0, 0], [1, 0, 0, 0], -v, [0, 0, 0])
-    resting = _Spheres(start, [0.0, 0.0, 0.0])
+    resting = _Spheres([moving], start, [0.0, 0.0, 0.0])
+    resting.meshes.set_motion("moving", [0, 0, 0], [1, 0, 0, 0], -v, [0, 0, 0])
     still = MeshWall("still", vertices, faces, AL, reach_m=RADIUS)
-    flying = _Spheres(start, v)
-    fa, ta, _ = resting.forces([moving], pair_params, dt)
-    fb, tb, _ = flying.forces([still], pair_params, dt)
+    flying = _Spheres([still], start, v)
+    fa, ta, _ = resting.forces(pair_params, dt)
+    fb, tb, _ = flying.forces(pair_params, dt)
     touched = 0
     for _ in range(600):
-        fa, ta, _ = resting.step([moving], pair_params, dt, fa, ta)
-        fb, tb, _ = flying.step([still], pair_params, dt, fb, tb)
+        fa, ta, _ = resting.step(pair_params, dt, fa, ta)
+        fb, tb, _ = flying.step(pair_params, dt, fb, tb)
         touched += fa[0, 2] != 0.0
         np.testing.assert_allclose(fa, fb, rtol=1e-9, atol=1e-9 * max(np.abs(fb).max(), 1e-30))
     assert touched > 50
-    np.testing.assert_allclose(resting.x - moving.position_m, flying.x, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(resting.v - moving.linear_velocity_mps, flying.v, atol=1e-12)
+    origin = resting.meshes.motion[0][0]
+    np.testing.assert_allclose(resting.x - origin, flying.x, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(resting.v + v, flying.v, atol=1e-12)
     np.testing.assert_allclose(resting.w, flying.w, rtol=1e-9, atol=1e-9)
