@@ -9,7 +9,11 @@ from dem.errors import InputError
 from dem.schema import load_yaml_file
 from twin.mistral import analyse
 from twin.mistral_config import load_scenario, to_inputs
-from twin.mistral_contacts import check_against_scenario, check_footpad_contacts
+from twin.mistral_contacts import (
+    check_against_scenario,
+    check_footpad_contacts,
+    mujoco_footpad_forces_N,
+)
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "mistral_enceladus_3leg.yaml"
 
@@ -122,3 +126,57 @@ def test_bad_shapes_name_the_argument(design):
             1.0,
         )
     assert error.value.path == "pads_m"
+
+
+def static_lander_mjcf(pads_m, gravity_mps2, mass_kg, cg_m, radius_m=0.05) -> str:
+    """Rigid lander on a plane: one free body, sphere footpads touching z = 0 at pads_m."""
+    pads = "\n".join(
+        f'<geom name="pad{n}" type="sphere" size="{radius_m}" pos="{x} {y} {radius_m}"/>'
+        for n, (x, y, _) in enumerate(pads_m, start=1)
+    )
+    gx, gy, gz = gravity_mps2
+    return f"""<mujoco>
+  <option timestep="0.002" gravity="{gx} {gy} {gz}" cone="elliptic"/>
+  <default><geom friction="1 0.005 0.0001"/></default>
+  <worldbody>
+    <geom type="plane" size="10 10 0.1"/>
+    <body name="lander"><freejoint/>
+      <inertial pos="{cg_m[0]} {cg_m[1]} {cg_m[2]}" mass="{mass_kg}" diaginertia="200 200 200"/>
+      {pads}
+    </body>
+  </worldbody>
+</mujoco>"""
+
+
+@pytest.mark.parametrize("legs", [3, 4])
+def test_mujoco_static_footpad_reactions_match_mistral(legs):
+    mujoco = pytest.importorskip("mujoco")
+    scenario = load_yaml_file(SCENARIO.with_name(f"mistral_enceladus_{legs}leg.yaml"))
+    inputs = to_inputs(load_scenario(scenario)).replace(spot_y_m=1.0, cg_x_m=0.1, cg_y_m=-0.15)
+    result = analyse(inputs)
+    cg = np.array([0.1, -0.15, 1.0])
+    # World frame = LRF: the slope enters as tilted gravity (F_p / m), as MISTRAL does.
+    model = mujoco.MjModel.from_xml_string(
+        static_lander_mjcf(result.pads_m, result.weight_N / 500.0, 500.0, cg)
+    )
+    data = mujoco.MjData(model)
+    body = model.body("lander").id
+    pads = [model.geom(f"pad{n}").id for n in range(1, legs + 1)]
+    spot = np.array([2.0, 1.0, 0.0])
+    tool = 0.5 * float(result.fs_max_N) * result.sampling_force_N  # half the allowed force
+    steps = 10000  # 20 s: the lander settles (|qvel| ~ 1e-5) on its soft contacts
+    history = np.zeros((2, legs, 3))
+    for step in range(steps):
+        data.xfrc_applied[body, :3] = tool
+        data.xfrc_applied[body, 3:] = np.cross(spot - data.xipos[body], tool)
+        mujoco.mj_step(model, data)
+        if step >= steps - 2:
+            history[step - steps + 2] = mujoco_footpad_forces_N(model, data, pads)
+    check = check_against_scenario(inputs, history, np.tile(tool, (2, 1)), spot)
+    # Issue 5: within 2 % for 3 legs (vertical statically determinate). MuJoCo's soft contacts
+    # with equal solref/solimp (penetration beyond solimp's 1 mm width: linear regime) act as
+    # MISTRAL's equal springs, so the 4-legged lander agrees just as well here: measured
+    # ~3e-6 (4 legs) and ~2e-6 (3 legs), from the residual motion of the settling lander.
+    assert check.vertical_error_rel.max() < 1e-4
+    assert np.abs(check.reaction_error_N).max() < 1e-4 * float(result.weight_N[2] * -1)
+    assert not check.violated.any() and (check.utilisation < 0.51).all()

@@ -194,3 +194,26 @@ def check_against_scenario(
         tool_torque_Nm=tool_torque_Nm,
         force_max_N=float(inputs.force_max_N),
     )
+
+
+def mujoco_footpad_forces_N(model, data, footpad_geom_ids) -> np.ndarray:
+    """Total contact force on each footpad geom in the world frame, shape (n, 3).
+
+    Sums ``mj_contactForce`` over the active contacts that involve each geom. The contact frame's
+    first axis is the normal from geom1 to geom2 and the force acts on geom2 (minus it on geom1).
+    Call it once per step to build the (T, n, 3) history for :func:`check_footpad_contacts`.
+    """
+    import mujoco
+
+    ids = list(footpad_geom_ids)
+    out = np.zeros((len(ids), 3))
+    wrench6 = np.zeros(6)
+    for c in range(data.ncon):
+        contact = data.contact[c]
+        for n, geom in enumerate(ids):
+            if geom not in (contact.geom1, contact.geom2):
+                continue
+            mujoco.mj_contactForce(model, data, c, wrench6)
+            force = contact.frame.reshape(3, 3).T @ wrench6[:3]
+            out[n] += force if contact.geom2 == geom else -force
+    return out
