@@ -78,7 +78,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def cmd_validate(args) -> int:
     raw = scenarios.load_raw(args.file, args.overrides)
-    scenario = scenarios.validate(raw)
+    scenario = scenarios.validate(raw, deep=True)
     if scenario.kind == "sweep":
         from twin.sweep import plan
 

@@ -129,8 +129,13 @@ def block_classes(kind: str) -> dict[str, tuple[type, bool]]:
         raise NotAvailable(kind, str(exc.args[0])) from None
 
 
-def validate(raw: dict) -> Scenario:
-    """Check every key of the scenario mapping `raw`; raise InputError naming the first bad one."""
+def validate(raw: dict, deep: bool = False) -> Scenario:
+    """Check every key of the scenario mapping `raw`; raise InputError naming the first bad one.
+
+    With `deep`, a ``dem`` scenario is also built once (:func:`probe_dem`) so that cross-field
+    checks (materials and pairs used, mesh files, the time step against eq. 4.21, initial
+    overlaps) are made without running it.
+    """
     if not isinstance(raw, dict):
         raise InputError("", "a scenario is a mapping of keys at the top level")
     header_names = [f.name for f in dataclasses.fields(Header)]
@@ -156,7 +161,31 @@ def validate(raw: dict) -> Scenario:
             raise InputError(key, f"missing required block for kind '{header.kind}'")
         else:
             blocks[key] = load(cls, {}, key)
+    if deep and header.kind == "dem":
+        probe_dem(raw["dem"])
     return Scenario(header, blocks, raw)
+
+
+def probe_dem(raw_dem: dict) -> None:
+    """Build the DEM simulation of a ``dem:`` block to run its cross-field checks (InputError).
+
+    A generated bed is not poured for this: it is replaced by one particle of the bed's material
+    and radius placed far from every wall, which leaves the material, pair, mesh and time-step
+    checks unchanged and costs nothing.
+    """
+    from dem.simulation import Simulation
+
+    probe = copy.deepcopy(raw_dem)
+    bed = probe.get("particles", {}).get("bed") if isinstance(probe.get("particles"), dict) else None
+    if isinstance(bed, dict):
+        from dem.beds import BedConfig
+
+        config = load(BedConfig, bed, "dem.particles.bed")
+        far = 1.0e3
+        probe["particles"] = {"explicit": [{"material": config.material, "radius_m": config.radius_m,
+                                            "position_m": [far, far, far]}]}
+        probe.pop("domain", None)
+    Simulation.from_dict(probe)
 
 
 def library(directory: Path = LIBRARY_DIR) -> list[Path]:

@@ -1,0 +1,114 @@
+"""The scenario library: every file validates and runs at a small --scale; bad inputs give one
+clear line naming the key and a non-zero exit, never a traceback."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from dem.errors import InputError
+from twin import cli
+from twin.runners import runner
+from twin.scenario import NotAvailable, library, load_raw, scale_scenario, validate
+
+FILES = library()
+SMOKE_SCALE = "0.001"  # a 187,500-particle bed becomes ~190 particles
+
+
+def test_library_is_not_empty():
+    assert len(FILES) >= 9  # 6 drop tests + 3 MISTRAL cases at least
+
+
+@pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
+def test_scenario_validates_and_names_its_reference(path):
+    raw = load_raw(path)
+    try:
+        scenario = validate(raw, deep=True)
+    except NotAvailable as exc:
+        pytest.skip(str(exc))
+    assert scenario.name == path.stem  # file name = scenario name: `twin run <name>` works
+    assert "§" in scenario.header.reference or "table" in scenario.header.reference
+
+
+@pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
+def test_scenario_runs_at_small_scale(path, tmp_path, capsys):
+    raw = load_raw(path)
+    try:
+        runner(raw["kind"])
+        validate(raw)
+    except NotAvailable as exc:
+        pytest.skip(str(exc))
+    out = tmp_path / "run"
+    status = cli.main(["run", str(path), "--scale", SMOKE_SCALE, "--out", str(out),
+                       "--no-progress"])
+    assert status == 0, capsys.readouterr().err
+    results = json.loads((out / "results.json").read_text())
+    assert results["wall_time_s"] > 0
+    info = json.loads((out / "run.json").read_text())
+    assert info["versions"]["mujoco"] and info["git"]["commit"]
+    assert (out / "scenario.yaml").is_file() and (out / "run.log").is_file()
+
+
+BASE = "drop_ysz_150mm"
+MESH = "{type: mesh, name: cutter, material: al6061, file: /nonexistent/cutter.stl}"
+BAD_INPUTS = [
+    # (id, --set overrides, key that the message must name, words it must contain)
+    ("unknown_key", ["dem.materials.ysz.youngs_modulus=2e11"],
+     "dem.materials.ysz.youngs_modulus", "did you mean 'youngs_modulus_Pa'"),
+    ("wrong_type", ["dem.duration_s=[1, 2]"], "dem.duration_s", "expected a number"),
+    ("negative_radius", ["dem.particles.explicit.0.radius_m=-0.0005"],
+     "dem.particles.explicit.0.radius_m", "out of range"),
+    ("restitution_1.5", ["dem.pairs.0.restitution=1.5"], "dem.pairs.0.restitution",
+     "out of range"),
+    ("missing_mesh_file", [f"dem.walls=[{MESH}]"], "cutter.file", "/nonexistent/cutter.stl"),
+    ("dt_above_rayleigh", ["dem.dt_s=1e-6"], "dem.dt_s", "Rayleigh"),
+    ("unknown_top_level_key", ["outputs.interval_s=1e-6"], "outputs", "did you mean 'output'"),
+    ("bad_kind", ["kind=dme"], "kind", "allowed"),
+]
+
+
+def _validate(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "twin.cli", "validate", *args],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("case", BAD_INPUTS, ids=[c[0] for c in BAD_INPUTS])
+def test_bad_input_gives_one_line_naming_the_key(case):
+    _, overrides, key, words = case
+    done = _validate(BASE, *(f"--set={o}" for o in overrides))
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    assert key in lines[0] and words in lines[0], lines[0]
+    assert "Traceback" not in done.stderr
+
+
+def test_malformed_yaml_names_file_and_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("kind: dem\nname: bad\ndem:\n  materials: {ysz: [1, 2\n")
+    done = _validate(str(bad))
+    assert done.returncode == 2
+    line, = done.stderr.strip().splitlines()
+    assert "bad.yaml" in line and "malformed YAML at line" in line
+
+
+def test_unknown_scenario_name_lists_the_library():
+    done = _validate("drop_ysz_15mm")
+    assert done.returncode == 2
+    assert "did you mean drop_ysz_150mm" in done.stderr and "available:" in done.stderr
+
+
+def test_scale_multiplies_bed_scale_only():
+    raw = {"kind": "dem", "name": "b", "dem": {
+        "particles": {"bed": {"scale": 0.5, "height_m": 0.03}},
+        "walls": [], "duration_s": 0.1}}
+    scaled = scale_scenario(raw, 0.1)
+    assert scaled["dem"]["particles"]["bed"] == {"scale": pytest.approx(0.05), "height_m": 0.03}
+    assert scaled["dem"]["duration_s"] == 0.1
+    assert raw["dem"]["particles"]["bed"]["scale"] == 0.5  # input untouched
+    explicit = {"kind": "dem", "name": "e", "dem": {"particles": {"explicit": [{"radius_m": 1}]}}}
+    assert scale_scenario(explicit, 0.1) == explicit
+    with pytest.raises(InputError, match="--scale"):
+        scale_scenario(raw, 1.5)
