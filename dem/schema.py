@@ -248,6 +248,8 @@ def _convert_union(value: Any, options: tuple, path: str, meta: dict) -> Any:
     if value is None and type(None) in options:
         return None
     options = tuple(o for o in options if o is not type(None))
+    if len(options) == 1:
+        return _convert(value, options[0], path, meta)
     tagged = [o for o in options if dataclasses.is_dataclass(o)]
     if tagged and len(tagged) == len(options) and isinstance(value, dict):
         by_type = {_type_tag(o): o for o in tagged}
