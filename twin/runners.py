@@ -77,10 +77,30 @@ def run_scenario(
             available.update(progress=progress, checkpointer=checkpointer)
             results = run(**_accepted(run, available))
     results = results if isinstance(results, dict) else {}
+    particle_outputs(run_dir, scenario.name)
     wall = time.perf_counter() - started
     merged = run_dir.update_results({**results, "wall_time_s": wall})
     log.info("finished in %.3f s", wall)
     return merged
+
+
+PARTICLES_FILE = "particles.npz"
+RECORDING_FILE = "recording.rrd"
+
+
+def particle_outputs(run_dir: RunDir, name: str) -> None:
+    """For a run that wrote ``particles.npz`` but no recording: ``recording.rrd`` and
+    ``particles.png`` from it (decimated; see :func:`twin.recording.record_particle_file`)."""
+    from twin.plots import plot_particle_file
+    from twin.recording import record_particle_file
+
+    particles = run_dir.file(PARTICLES_FILE)
+    if not particles.is_file():
+        return
+    if not run_dir.file(RECORDING_FILE).exists():
+        frames = record_particle_file(particles, run_dir.file(RECORDING_FILE), f"twin-{name}")
+        log.info("recording.rrd: %d particle frames", frames)
+    plot_particle_file(particles, run_dir.file("particles.png"), name)
 
 
 def _accepted(function: Callable, available: dict[str, Any]) -> dict[str, Any]:
