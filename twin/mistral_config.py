@@ -125,8 +125,7 @@ class Sweep:
     x: Axis = spec("parameter on the envelope's x axis (e.g. the global slope)")
     lines: list[Axis] = spec("parameters giving one max-F_s line per combination", default=[])
     worst_over: list[Axis] = spec("parameters minimised inside each line", default=[])
-    # `Workspace | None` would need a `type` tag in dem.schema's unions; None is the default.
-    workspace: Workspace = spec("spot positions minimised inside each line", default=None)
+    workspace: Workspace | None = spec("spot positions minimised inside each line", default=None)
     abs_x: bool = spec("plot |x| (figure 2.21 shows the slope in absolute value)", default=False)
     points: list[DataPoint] = spec("measured points to overlay", default=[])
 
@@ -143,8 +142,7 @@ class MistralScenario:
     environment: Environment = spec("environment parameters")
     sampling: Sampling = spec("sampling parameters")
     margins: Margins = spec("stability margins")
-    # `Sweep | None` would need a `type` tag in dem.schema's unions; None is the default.
-    sweep: Sweep = spec("envelope sweep (optional; absent: the design point only)", default=None)
+    sweep: Sweep | None = spec("envelope sweep (optional; absent: the design point only)", default=None)
 
 
 SWEEPABLE_KEYS = {
