@@ -226,3 +226,30 @@ def test_simulated_tool_site_shows_gravity_scaled_disturbance(deposit_site_z, g_
     assert amplitude * 1e3 == pytest.approx(peak_mm, rel=0.03)
     assert f / f1 == pytest.approx(freq_ratio, rel=0.01)
     assert f1 == pytest.approx(3.5, rel=0.01)
+
+
+def test_twin_run_records_time_series(tmp_path):
+    from twin.twin_run import run_twin_scenario
+
+    model_file = tmp_path / "arm.xml"
+    model_file.write_text(ARM_XML)
+    raw = {"kind": "twin", "name": "arm", "twin": {
+        "model": {"file": str(model_file)},
+        "hold_joints": ["shoulder_joint", "elbow_joint"],
+        "motions": [{"type": "rotate", "name": "deposit", "joint": "wrist", "angle_deg": 40,
+                     "rate_degps": 5, "ramp_s": 0.5}],
+        "coupling": {"servo_frequency_hz": 100.0, "record_every": 10},
+        "effects": {"disturbances": {"enabled": True, "phases": {"deposit": TABLE_4_41["deposit"]},
+                                     "joints": ["shoulder_joint", "elbow_joint", "wrist_joint"]}},
+    }}
+    results = run_twin_scenario(raw, tmp_path, seed=0)
+    series = np.load(tmp_path / "timeseries.npz")
+    # 8.5 s of 5e-4 s steps recorded every 10th step.
+    assert results["mujoco_steps"] == 17000 and series["time_s"].size == 1700
+    wrist = series["joint.wrist_joint.qpos"]
+    assert wrist[-1] - wrist[0] == pytest.approx(math.radians(40), abs=math.radians(0.1))
+    # The model's gravity (0.1 g) scales the disturbance: deposit line at 3.5 Hz x sqrt(0.1).
+    assert results["disturbance"]["frequency_hz"]["deposit"] == pytest.approx(3.5 * 0.1**0.5)
+    raw["twin"]["effects"]["disturbances"]["phases"] = {"digging": TABLE_4_41["deposit"]}
+    with pytest.raises(InputError, match="no motion phase named 'digging'"):
+        run_twin_scenario(raw, tmp_path)

@@ -1,0 +1,278 @@
+"""Run a ``kind: twin`` scenario: build the model, the motions and the DEM, step them coupled, record.
+
+Outputs in the run directory: ``timeseries.npz`` (every ``record_every`` MuJoCo steps: joint
+states, sensor readings by name, tool wrenches per mesh, footpad contact forces, particle counts
+per status and per DEM region, mass in each carried volume) and the results dict returned to the
+CLI (collected mass and efficiency, mass lost per phase, wall time).
+
+Collection efficiency = collected mass / mobilised mass, where a particle is mobilised once it is
+more than one diameter away from where it started (the excavated sample).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from dem.errors import InputError
+from dem.schema import load
+from dem.status import IN_REGION, NAMES as STATUS_NAMES
+from twin.coupling import Coupler, ServoDrive
+from twin.disturbances import DisturbanceModel
+from twin.motions import MotionPlan
+from twin.twin_config import TwinConfig
+
+
+def build_model(config, path: str = "twin.model") -> mujoco.MjModel:
+    """The MuJoCo model of a ``model:`` block (builder function or MJCF file)."""
+    if (config.builder is None) == (config.file is None):
+        raise InputError(path, "give exactly one of builder, file")
+    if config.file is not None:
+        if not Path(config.file).is_file():
+            raise InputError(f"{path}.file", f"{config.file}: no such MJCF file")
+        return mujoco.MjModel.from_xml_path(config.file)
+    try:
+        from twin import model_builders
+    except ModuleNotFoundError as exc:
+        raise InputError(f"{path}.builder", f"twin.model_builders is not available ({exc})") from None
+    builder = getattr(model_builders, config.builder, None)
+    if not callable(builder):
+        names = [n for n in dir(model_builders) if not n.startswith("_")
+                 and callable(getattr(model_builders, n))]
+        raise InputError(f"{path}.builder", f"unknown builder {config.builder!r}; known: {names}")
+    built = builder(**config.params)
+    if isinstance(built, mujoco.MjSpec):
+        return built.compile()
+    if isinstance(built, str):
+        return mujoco.MjModel.from_xml_string(built)
+    return built
+
+
+class TwinRun:
+    """A coupled twin assembled from a scenario's ``twin:`` and ``dem:`` blocks.
+
+    Args:
+        config: the loaded ``twin:`` block.
+        raw_dem: the ``dem:`` mapping, or None for a MuJoCo-only run.
+        seed: DEM seed.
+    """
+
+    def __init__(self, config: TwinConfig, raw_dem: dict | None, seed: int = 0):
+        self.config = config
+        self.model = build_model(config.model)
+        self.data = mujoco.MjData(self.model)
+        if config.model.keyframe is not None:
+            key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, config.model.keyframe)
+            if key < 0 and config.model.keyframe != "home":
+                raise InputError("twin.model.keyframe", f"no keyframe {config.model.keyframe!r}")
+            if key >= 0:
+                mujoco.mj_resetDataKeyframe(self.model, self.data, key)
+        self.sim = None
+        if raw_dem is not None:
+            from dem.simulation import Simulation
+
+            self.sim = Simulation.from_dict(raw_dem, seed=seed)
+        self._set_gravity()
+        self.plan = MotionPlan(self.model, config.motions, "twin.motions", self.data.qpos)
+        disturbance = None
+        dcfg = config.effects.disturbances
+        if dcfg.enabled:
+            gravity = float(np.linalg.norm(self.model.opt.gravity))
+            disturbance = DisturbanceModel(dcfg, self.plan.windows, gravity)
+        self.disturbance = disturbance
+        coupling = config.coupling
+        self.drive = ServoDrive(self.model, self.data, self.plan, coupling, disturbance, dcfg.site,
+                                dcfg.joints, config.hold_joints)
+        if self.sim is not None:
+            self._add_meshes()
+        self.coupler = Coupler(self.model, self.data, coupling, self.drive, self.sim)
+        self.duration_s = self.plan.end_s if config.duration_s is None else config.duration_s
+        for name, volume in config.volumes.items():
+            if volume.mesh not in self.coupler.mesh_names:
+                raise InputError(f"twin.volumes.{name}.mesh", f"{volume.mesh!r} is not a coupled "
+                                 f"mesh; coupled: {self.coupler.mesh_names}")
+        if config.collection_volume is not None and config.collection_volume not in config.volumes:
+            raise InputError("twin.collection_volume", f"no volume {config.collection_volume!r}; "
+                             f"volumes: {sorted(config.volumes)}")
+
+    def _set_gravity(self) -> None:
+        wanted = self.config.gravity_mps2
+        if self.sim is not None:
+            dem_gravity = tuple(self.sim.config.gravity_mps2)
+            if wanted is not None and not np.allclose(wanted, dem_gravity):
+                raise InputError("twin.gravity_mps2", f"{wanted} differs from dem.gravity_mps2 "
+                                 f"{dem_gravity}; one gravity acts on the arm and the particles")
+            wanted = dem_gravity
+        if wanted is not None:
+            self.model.opt.gravity[:] = wanted
+
+    def _add_meshes(self) -> None:
+        from dem import geometry
+
+        for i, body in enumerate(self.config.coupling.bodies):
+            if body.part is None:
+                continue
+            here = f"twin.coupling.bodies.{i}"
+            if body.mesh in self.sim.mesh_names:
+                raise InputError(f"{here}.mesh", f"mesh {body.mesh!r} is defined in the dem block "
+                                 "too; give the part in one place")
+            mesh = geometry.build(body.part, body.params, f"{here}.params")
+            self.sim.add_mesh(body.mesh, mesh.vertices, mesh.faces, body.material, f"{here}")
+
+    def run(self, out_dir: str | Path | None = None, progress=None) -> dict:
+        """Step to ``duration_s``; write ``timeseries.npz`` into `out_dir`; return the results."""
+        m, d = self.model, self.data
+        n_steps = int(round(self.duration_s / m.opt.timestep))
+        every = self.config.coupling.record_every
+        series = _Series(self, n_steps // every + 1)
+        start_position = None if self.sim is None else self.sim.state.position_m.copy()
+        wall = time.perf_counter()
+        phase = ""
+        for step in range(n_steps):
+            time_s = d.time
+            self.coupler.step()
+            if step % every == 0:
+                series.add(d.time)
+            if progress is not None and (step % 100 == 0 or step == n_steps - 1):
+                current = self._phase_at(time_s)
+                if current != phase and hasattr(progress, "set_phase"):
+                    progress.set_phase(current)
+                phase = current
+                progress(d.time, step + 1, 0 if self.sim is None else self.sim.n_particles)
+        wall = time.perf_counter() - wall
+        arrays = series.arrays()
+        if out_dir is not None:
+            np.savez_compressed(Path(out_dir) / "timeseries.npz", **arrays)
+        return self._results(arrays, start_position, n_steps, wall)
+
+    def _phase_at(self, time_s: float) -> str:
+        active = [w.name for w in self.plan.windows if w.start_s <= time_s < w.end_s]
+        return "+".join(active)
+
+    def _results(self, arrays: dict, start_position, n_steps: int, wall_s: float) -> dict:
+        results = {
+            "mujoco_steps": n_steps,
+            "dem_substeps_per_step": self.coupler.substeps,
+            "simulated_time_s": n_steps * self.model.opt.timestep,
+            "coupling_wall_time_s": wall_s,
+            "phases": {w.name: [w.start_s, w.end_s] for w in self.plan.windows},
+        }
+        if self.disturbance is not None:
+            results["disturbance"] = {
+                "stiffness_ratio": self.disturbance.stiffness_ratio,
+                "natural_frequency_hz": self.disturbance.natural_frequency_hz,
+                "frequency_hz": {n: self.disturbance.frequency_hz(n) for n in self.disturbance.names},
+                "peak_position_m": {n: self.disturbance.peak_position_m(n)
+                                    for n in self.disturbance.names},
+            }
+        for name in self.coupler.mesh_names:
+            force = arrays[f"tool.{name}.force_N"]
+            results.setdefault("peak_tool_force_N", {})[name] = float(
+                np.linalg.norm(force, axis=1).max(initial=0.0))
+        if self.sim is None:
+            return results
+        state = self.sim.state
+        results["n_particles"] = int(state.n)
+        results["applied_impulse_Ns"] = self.coupler.applied_impulse_Ns.tolist()
+        moved = np.linalg.norm(state.position_m - start_position, axis=1) > 2 * state.radius_m
+        mobilised = float(state.mass_kg[moved].sum())
+        results["mobilised_mass_kg"] = mobilised
+        times = arrays["time_s"]
+        loss = {}
+        for name in self.config.volumes:
+            mass = arrays[f"volume.{name}.mass_kg"]
+            loss[name] = {}
+            for w in self.plan.windows:
+                start = float(np.interp(w.start_s, times, mass))
+                end = float(np.interp(w.end_s, times, mass))
+                loss[name][w.name] = {"start_mass_kg": start, "end_mass_kg": end,
+                                      "loss_fraction": (start - end) / start if start > 0 else 0.0}
+        results["loss_per_phase"] = loss
+        if self.config.collection_volume is not None:
+            collected = float(arrays[f"volume.{self.config.collection_volume}.mass_kg"][-1])
+            results["collected_mass_kg"] = collected
+            results["collection_efficiency"] = collected / mobilised if mobilised > 0 else 0.0
+        return results
+
+
+class _Series:
+    """Preallocated time series of one run (see the module docstring)."""
+
+    def __init__(self, run: TwinRun, capacity: int):
+        self.run, self.n = run, 0
+        m, sim, coupler = run.model, run.sim, run.coupler
+        self.time_s = np.zeros(capacity)
+        self.qpos = np.zeros((capacity, m.nq))
+        self.qvel = np.zeros((capacity, m.nv))
+        self.sensors = np.zeros((capacity, m.nsensordata))
+        self.wrench = np.zeros((capacity, len(coupler.mesh_names), 6))
+        self.footpads = np.zeros((capacity, len(coupler.footpads), 3))
+        self.region_names = [] if sim is None else list(sim.config.regions)
+        self.regions = np.zeros((capacity, len(self.region_names)), dtype=np.int64)
+        self.status = np.zeros((capacity, len(STATUS_NAMES)), dtype=np.int64)
+        volumes = run.config.volumes
+        self.volume_names = list(volumes)
+        self.volume_mesh = [coupler.mesh_names.index(v.mesh) for v in volumes.values()]
+        self.volume_box = [(np.array(v.min_m), np.array(v.max_m)) for v in volumes.values()]
+        self.volumes = np.zeros((capacity, len(volumes)))
+
+    def add(self, time_s: float) -> None:
+        """Record the step just taken: state at its end (`time_s`), loads and sensors of the step."""
+        run, k = self.run, self.n
+        d = run.data
+        self.time_s[k] = time_s
+        self.qpos[k], self.qvel[k] = d.qpos, d.qvel
+        self.sensors[k] = d.sensordata
+        self.wrench[k] = run.coupler.wrench
+        self.footpads[k] = run.coupler.footpad_forces()
+        sim = run.sim
+        if sim is not None:
+            s = sim.state
+            self.status[k] = np.bincount(s.status, minlength=len(STATUS_NAMES))[: len(STATUS_NAMES)]
+            if self.region_names:
+                inside = s.region_id[s.status == IN_REGION]
+                self.regions[k] = np.bincount(inside, minlength=len(self.region_names))
+            if self.volume_names:
+                position, quaternion, _, _ = run.coupler.frames()
+                for j, (mesh, (lo, hi)) in enumerate(zip(self.volume_mesh, self.volume_box)):
+                    rotation = np.zeros(9)
+                    mujoco.mju_quat2Mat(rotation, quaternion[mesh])
+                    local = (s.position_m - position[mesh]) @ rotation.reshape(3, 3)
+                    inside = np.all((local >= lo) & (local <= hi), axis=1)
+                    self.volumes[k, j] = s.mass_kg[inside].sum()
+        self.n += 1
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The recorded rows by name (npz keys)."""
+        m, n, run = self.run.model, self.n, self.run
+        out = {"time_s": self.time_s[:n], "joint_qpos": self.qpos[:n], "joint_qvel": self.qvel[:n]}
+        for j in range(m.njnt):
+            out[f"joint.{m.joint(j).name}.qpos"] = self.qpos[:n, m.jnt_qposadr[j]]
+        for i in range(m.nsensor):
+            adr, dim = m.sensor_adr[i], m.sensor_dim[i]
+            out[f"sensor.{m.sensor(i).name}"] = self.sensors[:n, adr:adr + dim]
+        for i, name in enumerate(run.coupler.mesh_names):
+            out[f"tool.{name}.force_N"] = self.wrench[:n, i, :3]
+            out[f"tool.{name}.torque_Nm"] = self.wrench[:n, i, 3:]
+        for i, name in enumerate(run.config.coupling.footpad_geoms):
+            out[f"footpad.{name}.force_N"] = self.footpads[:n, i]
+        for i, name in enumerate(STATUS_NAMES):
+            out[f"status.{name}.count"] = self.status[:n, i]
+        for i, name in enumerate(self.region_names):
+            out[f"region.{name}.count"] = self.regions[:n, i]
+        for i, name in enumerate(self.volume_names):
+            out[f"volume.{name}.mass_kg"] = self.volumes[:n, i]
+        return out
+
+
+def run_twin_scenario(raw_scenario: dict, out_dir, seed: int = 0, progress=None) -> dict:
+    """Entry point of ``twin run`` for ``kind: twin``: validate, run, return the results dict."""
+    config = load(TwinConfig, raw_scenario.get("twin"), "twin")
+    run = TwinRun(config, raw_scenario.get("dem"), seed=seed)
+    started = time.perf_counter()
+    results = run.run(out_dir, progress)
+    results["wall_time_s"] = time.perf_counter() - started
+    return results
