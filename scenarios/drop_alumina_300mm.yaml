@@ -25,3 +25,5 @@ dem:
     - {type: plane, name: tool_plate, point_m: [0.0, 0.0, 0.0], normal: [0.0, 0.0, 1.0], material: al6061}
 output:
   interval_s: 1.0e-6
+experiment:
+  type: drop_test            # e = v'/v of the first bounce (eq. 4.30) into results.json

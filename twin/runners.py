@@ -16,8 +16,8 @@ from twin.scenario import NotAvailable, Scenario, _import
 log = logging.getLogger("twin.run")
 
 #: Where each kind's runner lives (first importable one wins): ``"module:function"``.
+#: (``dem`` is :func:`run_dem` here, around ``dem.output:run_dem_scenario``.)
 RUNNERS: dict[str, tuple[str, ...]] = {
-    "dem": ("dem.output:run_dem_scenario",),
     "mistral": ("twin.mistral_run:run_mistral",),
     "twin": ("twin.coupling:run_twin_scenario",),
     "sweep": ("twin.sweep:run_sweep_scenario",),
@@ -28,12 +28,36 @@ CHECKPOINT_DIR = "checkpoint"
 
 def runner(kind: str) -> Callable:
     """The function that runs scenarios of `kind`; NotAvailable if its module has not landed."""
+    if kind == "dem":
+        try:
+            _import("dem.output:run_dem_scenario")
+        except LookupError as exc:
+            raise NotAvailable("dem", str(exc.args[0])) from None
+        return run_dem
     for target in RUNNERS[kind]:
         try:
             return _import(target)
         except LookupError:
             continue
     raise NotAvailable(kind, " or ".join(RUNNERS[kind]))
+
+
+def run_dem(scenario: Scenario, out_dir: Path, seed: int, progress: Progress,
+            checkpointer: Checkpointer) -> dict:
+    """A ``kind: dem`` run (:func:`dem.output.run_dem_scenario`) and its ``experiment:``, if any."""
+    try:
+        run_dem_scenario = _import("dem.output:run_dem_scenario")
+    except LookupError as exc:
+        raise NotAvailable("dem", str(exc.args[0])) from None
+    available = {"raw_scenario": scenario.raw, "out_dir": out_dir, "seed": seed,
+                 "progress": progress, "checkpointer": checkpointer}
+    results = run_dem_scenario(**_accepted(run_dem_scenario, available)) or {}
+    test = scenario.blocks.get("experiment")
+    if test is not None:
+        from twin.experiment import measure
+
+        results = {**results, **measure(test, scenario.blocks["dem"], out_dir)}
+    return results
 
 
 def duration_s(scenario: Scenario) -> float:

@@ -31,10 +31,12 @@ from dem.schema import apply_override, block, dump, load, load_yaml_file, spec
 
 KINDS = ("mistral", "dem", "twin", "sweep")
 
-#: Kinds assembled here from blocks: top-level key -> (``"module:Class"`` of its @block schema,
-#: whether the block is required).
+#: Kinds assembled here from blocks: top-level key -> (``"module:Class"`` of its @block schema or
+#: of a union of @blocks told apart by ``type``, whether the block is required). An absent
+#: optional block is its defaults (a union: None).
 KIND_BLOCKS: dict[str, dict[str, tuple[str, bool]]] = {
-    "dem": {"dem": ("dem.config:DemConfig", True), "output": ("dem.config:OutputConfig", False)},
+    "dem": {"dem": ("dem.config:DemConfig", True), "output": ("dem.config:OutputConfig", False),
+            "experiment": ("twin.experiment:Experiment", False)},
     "sweep": {"sweep": ("twin.sweep_config:SweepConfig", True)},
 }
 
@@ -160,7 +162,7 @@ def validate(raw: dict, deep: bool = False) -> Scenario:
         elif required:
             raise InputError(key, f"missing required block for kind '{header.kind}'")
         else:
-            blocks[key] = load(cls, {}, key)
+            blocks[key] = load(cls, {}, key) if dataclasses.is_dataclass(cls) else None
     if deep and header.kind == "dem":
         probe_dem(raw["dem"])
     return Scenario(header, blocks, raw)

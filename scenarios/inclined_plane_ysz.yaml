@@ -1,0 +1,31 @@
+kind: dem
+name: inclined_plane_ysz
+description: >
+  Inclined-plane test of a 1 mm YSZ sphere on an Al 6061-T6 plate (eq. 4.28, mu_s = tan theta
+  at incipient sliding). As in figure 4.18 the sphere is glued to the particle plate, so it
+  slides without rolling (rolling friction 1 holds it up to tan theta = 1). The experiment tilts
+  gravity and bisects the angle; the measured mu_s should equal the input 0.154.
+reference: "dissertation §4.3.1.5, eq. 4.28 (YSZ: mu_s = 0.154); properties table 4.28"
+dem:
+  gravity_mps2: [0.0, 0.0, -9.81]   # the plate at rest; the experiment tilts it
+  dt_s: auto
+  duration_s: 1.0e-3
+  restitution_mode: exact
+  materials:
+    ysz: {youngs_modulus_Pa: 2.050e+11, poisson_ratio: 0.3, density_kgm3: 6000.0}  # table 4.28: 200-210 GPa, 0.25-0.3, 5.85-6.1 g/cm^3 (mid-range)
+    al6061: {youngs_modulus_Pa: 6.89e+10, poisson_ratio: 0.33, density_kgm3: 2700.0}  # table 4.3
+  pairs:
+    # mu_s: §4.3.1.5 measurement; e: table 4.29 average; mu_r = 1: the glued sphere cannot roll
+    - {materials: [ysz, al6061], restitution: 0.6424, static_friction: 0.154, rolling_friction: 1.0}
+    - {materials: [ysz, ysz], restitution: 0.6424, static_friction: 0.154, rolling_friction: 1.0}  # unused: one sphere
+  particles:
+    explicit:
+      - {material: ysz, radius_m: 0.0005, position_m: [0.0, 0.0, 0.0005]}
+  walls:
+    - {type: plane, name: tool_plate, point_m: [0.0, 0.0, 0.0], normal: [0.0, 0.0, 1.0], material: al6061}
+output:
+  interval_s: 1.0e-4
+experiment:
+  type: inclined_plane
+  max_angle_deg: 45.0
+  tolerance_deg: 0.02               # bracket of tan theta: about 3.6e-4 at 9 deg
