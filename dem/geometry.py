@@ -254,8 +254,8 @@ def ellipsoid_point(u: np.ndarray, v: np.ndarray, a: float, b_el: float, b_az: f
 
 
 def ellipsoidal_guide(*, semi_major_axis_m: float = 0.108, semi_minor_elevation_m: float = 0.068,
-                      semi_minor_azimuth_m: float = 0.050, polar_start_deg: float = 40.0,
-                      polar_end_deg: float = 140.0, azimuth_start_deg: float = 45.0,
+                      semi_minor_azimuth_m: float = 0.050, polar_start_deg: float = 15.0,
+                      polar_end_deg: float = 150.0, azimuth_start_deg: float = 45.0,
                       azimuth_end_deg: float = 135.0, thickness_m: float = 0.001,
                       element_size_m: float = 0.001) -> trimesh.Trimesh:
     """Sample transport guide: a shell patch of a tri-axial ellipsoid (table 4.33, §4.3.2).
@@ -264,9 +264,10 @@ def ellipsoidal_guide(*, semi_major_axis_m: float = 0.108, semi_minor_elevation_
     inclination to the horizontal is a mounting pose, applied in the model); +z along the
     elevation-plane semi-minor axis (68 mm); +y along the azimuth-plane semi-minor axis (50 mm).
     The elevation-plane foci are at x = -/+ sqrt(a² - b_el²) (rasp tip, cup inlet). The patch
-    spans polar angle u (from +x) and azimuth v (about x, from +y to +z); the defaults (u 40-140
-    deg, v 45-135 deg, a roof above the foci, about 1.1e-2 m² like the dissertation's
-    17,720-element 1 mm mesh) are an assumption: the dissertation gives no angular extent. The
+    spans polar angle u (from +x) and azimuth v (about x, from +y to +z). The dissertation gives
+    no angular extent; the defaults are an assumption: u 15-150 deg runs from just behind the rasp
+    focus (u = 141 deg) to past the cup focus (u = 39 deg) so that the guide roofs the cup inlet
+    (§4.3.2: the cup sits just below the guide), v 45-135 deg is the upper quarter. The
     outer face lies on the ellipsoid; the inner face is offset inwards along the exact normal by
     `thickness_m`.
     """
@@ -607,6 +608,29 @@ def _ear_clip(polygon: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------
+# Lander deck (§2.1.2)
+
+
+def lander_deck(*, n_sides: int = 6, circumradius_m: float = 1.0, thickness_m: float = 0.4,
+                element_size_m: float = 1.0) -> trimesh.Trimesh:
+    """Regular polygonal prism of the lander body (hexagon for 3 legs, octagon for 4, §2.1.2).
+
+    Frame: axis +z, bottom face at z = 0; a vertex at angle 0 from +x (the legs start at the
+    vertices at the footpad angles of ``twin.mistral.footpad_positions_m``).
+    """
+    where = "lander_deck"
+    if not isinstance(n_sides, int) or isinstance(n_sides, bool) or n_sides < 3:
+        raise InputError(f"{where}.n_sides", f"must be an integer >= 3, got {n_sides!r}")
+    radius = _positive(where, "circumradius_m", circumradius_m)
+    thickness = _positive(where, "thickness_m", thickness_m)
+    h = _positive(where, "element_size_m", element_size_m)
+    angles = 2 * np.pi * np.arange(n_sides) / n_sides
+    corners = radius * np.column_stack([np.cos(angles), np.sin(angles)])
+    outline = _polyline(np.vstack([corners, corners[:1]]), h)
+    return _prism(outline, np.zeros(2), 0.0, thickness, h).mesh()
+
+
+# --------------------------------------------------------------------------------------------
 
 PARTS: dict[str, Callable[..., trimesh.Trimesh]] = {
     "dual_rasp_cutter": dual_rasp_cutter,
@@ -614,6 +638,7 @@ PARTS: dict[str, Callable[..., trimesh.Trimesh]] = {
     "collection_cup": collection_cup,
     "cup_door": cup_door,
     "curved_scoop": curved_scoop,
+    "lander_deck": lander_deck,
 }
 
 

@@ -90,8 +90,9 @@ def test_guide_lies_on_the_ellipsoid_with_uniform_thickness():
     level = (v[:, 0] / a) ** 2 + (v[:, 1] / b_az) ** 2 + (v[:, 2] / b_el) ** 2
     outer = np.abs(level - 1) < 1e-12
     assert outer.sum() == len(v) // 2  # half the vertices on the ellipsoid, half offset inwards
-    # Extent along the major axis is a cos(40 deg) each side (exact, grid hits the patch edges).
-    assert mesh.bounds[1, 0] == pytest.approx(a * math.cos(math.radians(40)), abs=1e-12)
+    # Extent along the major axis: a cos(u) at the patch edges u = 15, 150 deg (grid hits them).
+    assert mesh.bounds[1, 0] == pytest.approx(a * math.cos(math.radians(15)), abs=1e-12)
+    assert mesh.bounds[0, 0] == pytest.approx(a * math.cos(math.radians(150)), abs=1e-12)
     # Volume = area x thickness up to the Steiner term t·H (H <= 1/23 mm curvature: < 3 %),
     # area from a numerical surface integral of |r_u x r_v|.
     from scipy import integrate
@@ -102,7 +103,7 @@ def test_guide_lies_on_the_ellipsoid_with_uniform_thickness():
         return np.linalg.norm(np.cross(ru, rv))
 
     area, _ = integrate.dblquad(element, math.radians(45), math.radians(135),
-                                math.radians(40), math.radians(140), epsabs=1e-10)
+                                math.radians(15), math.radians(150), epsabs=1e-10)
     outer_area = mesh.area_faces[np.all(outer[mesh.faces], axis=1)].sum()
     assert outer_area == pytest.approx(area, rel=1e-3)  # chords of 2 mm on radii >= 23 mm
     assert mesh.volume == pytest.approx(area * t, rel=0.03)
