@@ -123,3 +123,30 @@ def test_record_particle_file(tmp_path):
     # 11 frames with at most 4 kept -> stride 3 -> frames 0, 3, 6, 9
     assert frames == 4
     assert summarise(tmp_path / "r.rrd")["world/particles"]["frames"] == 4
+
+
+def test_record_timeseries_of_a_twin_run(tmp_path):
+    from twin.recording import record_timeseries
+
+    model = mujoco.MjModel.from_xml_string(MJCF)
+    t = np.arange(10) * 0.01
+    arrays = {
+        "time_s": t,
+        "joint_qpos": np.column_stack([t, 10 * t]),
+        "sensor.wrist_ft_force": np.ones((10, 3)),
+        "tool.cutter.force_N": np.zeros((10, 3)),
+        "footpad.deck.force_N": np.tile([0.0, 0.0, 5.0], (10, 1)),
+        "region.cup.count": np.arange(10),
+        "volume.cup.mass_kg": 1e-6 * np.arange(10),
+    }
+    path = tmp_path / "twin.rrd"
+    with Recorder(path, model, application_id="twin-test") as rec:
+        frames = record_timeseries(rec, arrays, {"plunge": (0.0, 0.05), "retract": (0.05, 1.0)},
+                                   max_frames=5)
+    assert frames == 5  # 10 rows, at most 5 -> every second row
+    entities = summarise(path)
+    for entity in ("world/arm_link/tool_link", "plots/wrist_ft/force", "plots/tool_wrench/cutter/force_N",
+                   "plots/footpad_loads/deck", "plots/particles_per_region/region_cup",
+                   "plots/collected_mass/cup", "world/forces/deck"):
+        assert entities[entity]["frames"] == 5, entity
+    assert entities["phase"]["frames"] == 2  # plunge, then retract

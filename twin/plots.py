@@ -41,3 +41,41 @@ def plot_particle_file(npz_path: str | Path, png_path: str | Path, title: str = 
     figure.savefig(png_path, dpi=110)
     plt.close(figure)
     return png_path
+
+
+def plot_timeseries(npz_path: str | Path, png_path: str | Path, title: str = "") -> Path:
+    """Plot a twin run's ``timeseries.npz``: tool force magnitudes, footpad normal loads and the
+    mass in each carried volume over time (panels for the groups the file has)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with np.load(npz_path) as data:
+        arrays = {k: data[k] for k in data.files}
+    t = arrays["time_s"]
+    groups = [
+        ("tool force [N]", [(k.split(".")[1], np.linalg.norm(v, axis=1))
+                            for k, v in arrays.items() if k.startswith("tool.") and
+                            k.endswith(".force_N")]),
+        ("footpad normal load [N]", [(k.split(".")[1], v[:, 2]) for k, v in arrays.items()
+                                     if k.startswith("footpad.") and k.endswith(".force_N")]),
+        ("mass in volume [g]", [(k.split(".")[1], v * 1e3) for k, v in arrays.items()
+                                if k.startswith("volume.")]),
+    ]
+    groups = [g for g in groups if g[1]] or [("joint position", [
+        (str(j), arrays["joint_qpos"][:, j]) for j in range(arrays["joint_qpos"].shape[1])])]
+    figure, axes = plt.subplots(len(groups), 1, sharex=True, figsize=(7, 2.4 * len(groups)),
+                                squeeze=False)
+    for axis, (label, lines) in zip(axes[:, 0], groups):
+        for name, values in lines:
+            axis.plot(t, values, label=name)
+        axis.set_ylabel(label)
+        axis.legend(fontsize="small")
+    axes[0, 0].set_title(title or Path(npz_path).parent.name)
+    axes[-1, 0].set_xlabel("simulated time [s]")
+    figure.tight_layout()
+    png_path = Path(png_path)
+    figure.savefig(png_path, dpi=110)
+    plt.close(figure)
+    return png_path

@@ -278,6 +278,23 @@ class Recorder:
         self.close()
 
 
+def log_particle_file(rec: Recorder, npz_path: str | Path, max_frames: int = 200) -> int:
+    """Log a ``particles.npz`` (t_s[T], position_m[T,N,3], optional velocity_mps[T,N,3] and
+    radius_m[N], else 0.5 mm) into `rec`, at most `max_frames` frames (on top of the recorder's
+    `particle_every`). Returns the number of particle frames logged."""
+    with np.load(npz_path) as data:
+        times = data["t_s"]
+        stride = max(1, int(np.ceil(len(times) / max_frames)))
+        position = data["position_m"]
+        velocity = data["velocity_mps"] if "velocity_mps" in data.files else None
+        radius = data["radius_m"] if "radius_m" in data.files else np.full(position.shape[1], 5e-4)
+        before = rec.particle_frames
+        for frame in range(0, len(times), stride):
+            rec.log_particles(times[frame], position[frame], radius,
+                              None if velocity is None else velocity[frame])
+    return rec.particle_frames - before
+
+
 def record_particle_file(
     npz_path: str | Path,
     rrd_path: str | Path,
@@ -286,23 +303,10 @@ def record_particle_file(
     max_particles: int = 5000,
     max_frames: int = 200,
 ) -> int:
-    """Record a DEM run's ``particles.npz`` (t_s[T], position_m[T,N,3], velocity_mps, status).
-
-    Frames are decimated to at most `max_frames` (on top of `particle_every`); radii come from
-    ``radius_m[N]`` if the file has it, else 0.5 mm. Returns the number of particle frames logged.
-    """
-    with np.load(npz_path) as data:
-        times = data["t_s"]
-        stride = max(1, int(np.ceil(len(times) / max_frames)))
-        position = data["position_m"]
-        velocity = data["velocity_mps"] if "velocity_mps" in data.files else None
-        radius = data["radius_m"] if "radius_m" in data.files else np.full(position.shape[1], 5e-4)
-        with Recorder(rrd_path, None, application_id=application_id,
-                      particle_every=particle_every, max_particles=max_particles) as rec:
-            for frame in range(0, len(times), stride):
-                rec.log_particles(times[frame], position[frame], radius,
-                                  None if velocity is None else velocity[frame])
-            return rec.particle_frames
+    """A recording of a DEM run's ``particles.npz`` alone (see :func:`log_particle_file`)."""
+    with Recorder(rrd_path, None, application_id=application_id,
+                  particle_every=particle_every, max_particles=max_particles) as rec:
+        return log_particle_file(rec, npz_path, max_frames)
 
 
 def summarise(path: str | Path) -> dict[str, dict]:
@@ -326,3 +330,74 @@ def summarise(path: str | Path) -> dict[str, dict]:
         info["frames"] = len(times.get(entity, ()))
         info["components"] = sorted(info["components"])
     return entities
+
+
+def _plot_key(name: str) -> str:
+    """``wrist_ft_force`` -> ``wrist_ft/force`` (sensor names are ``<site>_<quantity>``)."""
+    group, _, quantity = name.rpartition("_")
+    return f"{group}/{quantity}" if group else name
+
+
+def record_timeseries(
+    rec: Recorder,
+    arrays: Mapping[str, np.ndarray],
+    phases: Mapping[str, tuple[float, float]] | None = None,
+    force_scale_m_per_N: float = 0.01,
+    max_frames: int = 2000,
+) -> int:
+    """Log a twin run's ``timeseries.npz`` arrays into `rec` (its model must be the run's).
+
+    Keys read (those present): ``time_s[T]``, ``joint_qpos[T, nq]`` (body tree by forward
+    kinematics), ``sensor.<site>_<quantity>`` (-> ``plots/<site>/<quantity>``, e.g. wrist and
+    base F/T), ``tool.<mesh>.force_N``/``torque_Nm`` (-> ``plots/tool_wrench/<mesh>/...``),
+    ``footpad.<geom>.force_N`` (-> ``plots/footpad_loads/<geom>`` and an arrow at the footpad),
+    ``margin.<...>`` (-> ``plots/margins/...``), ``region.<name>.count`` and
+    ``status.<name>.count`` (-> ``plots/particles_per_region/...``), ``volume.<name>.mass_kg``
+    (-> ``plots/collected_mass/<name>``). `phases` (name -> [start, end] s) gives the phase text.
+    Rows are decimated to at most `max_frames`. Returns the number of frames logged.
+    """
+    import mujoco
+
+    times = np.asarray(arrays["time_s"])
+    stride = max(1, int(np.ceil(len(times) / max_frames)))
+    model = rec.model
+    data = mujoco.MjData(model) if model is not None and "joint_qpos" in arrays else None
+    xyz = ["x", "y", "z"]
+    plots: dict[str, tuple[str, list[str] | None]] = {}
+    for key in arrays:
+        kind, _, rest = key.partition(".")
+        if kind == "sensor":
+            plots[key] = (_plot_key(rest), None)
+        elif kind == "tool":
+            mesh, _, quantity = rest.rpartition(".")
+            plots[key] = (f"tool_wrench/{mesh}/{quantity}", xyz)
+        elif kind == "footpad":
+            plots[key] = (f"footpad_loads/{rest.rpartition('.')[0]}", xyz)
+        elif kind == "margin":
+            plots[key] = (f"margins/{rest.replace('.', '/')}", None)
+        elif kind in ("region", "status") and rest.endswith(".count"):
+            plots[key] = (f"particles_per_region/{kind}_{rest[: -len('.count')]}", None)
+        elif kind == "volume" and rest.endswith(".mass_kg"):
+            plots[key] = (f"collected_mass/{rest[: -len('.mass_kg')]}", None)
+    series = {entity: names for entity, names in plots.values() if names}
+    frames = 0
+    for row in range(0, len(times), stride):
+        t = float(times[row])
+        if data is not None:
+            data.qpos[:] = arrays["joint_qpos"][row]
+            mujoco.mj_kinematics(model, data)
+            rec.log_bodies(t, data)
+            for key in arrays:
+                if key.startswith("footpad.") and key.endswith(".force_N"):
+                    geom = key[len("footpad."): -len(".force_N")]
+                    gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, geom)
+                    if gid >= 0:
+                        rec.log_force(t, geom, data.geom_xpos[gid], arrays[key][row],
+                                      force_scale_m_per_N)
+        rec.log_scalars(t, {entity: arrays[key][row] for key, (entity, _) in plots.items()},
+                        series=series)
+        if phases:
+            active = [name for name, (start, end) in phases.items() if start <= t < end]
+            rec.log_phase(t, "+".join(active) or "idle")
+        frames += 1
+    return frames

@@ -19,7 +19,7 @@ log = logging.getLogger("twin.run")
 #: (``dem`` is :func:`run_dem` here, around ``dem.output:run_dem_scenario``.)
 RUNNERS: dict[str, tuple[str, ...]] = {
     "mistral": ("twin.mistral_run:run_mistral",),
-    "twin": ("twin.coupling:run_twin_scenario",),
+    "twin": ("twin.twin_run:run_twin_scenario", "twin.coupling:run_twin_scenario"),
     "sweep": ("twin.sweep:run_sweep_scenario",),
 }
 
@@ -101,7 +101,10 @@ def run_scenario(
             available.update(progress=progress, checkpointer=checkpointer)
             results = run(**_accepted(run, available))
     results = results if isinstance(results, dict) else {}
-    particle_outputs(run_dir, scenario.name)
+    if scenario.kind == "twin":
+        twin_outputs(run_dir, scenario, results)
+    else:
+        particle_outputs(run_dir, scenario.name)
     wall = time.perf_counter() - started
     merged = run_dir.update_results({**results, "wall_time_s": wall})
     log.info("finished in %.3f s", wall)
@@ -125,6 +128,33 @@ def particle_outputs(run_dir: RunDir, name: str) -> None:
         frames = record_particle_file(particles, run_dir.file(RECORDING_FILE), f"twin-{name}")
         log.info("recording.rrd: %d particle frames", frames)
     plot_particle_file(particles, run_dir.file("particles.png"), name)
+
+
+TIMESERIES_FILE = "timeseries.npz"
+
+
+def twin_outputs(run_dir: RunDir, scenario: Scenario, results: dict) -> None:
+    """``recording.rrd`` (body tree, loads, phases from ``timeseries.npz``; particles from
+    ``particles.npz`` if the run wrote one) and ``timeseries.png`` for a twin run."""
+    import numpy as np
+
+    from twin.plots import plot_timeseries
+    from twin.recording import Recorder, log_particle_file, record_timeseries
+    from twin.twin_run import build_model
+
+    series = run_dir.file(TIMESERIES_FILE)
+    if not series.is_file() or run_dir.file(RECORDING_FILE).exists():
+        return
+    model = build_model(scenario.blocks["twin"].model)
+    with np.load(series) as data:
+        arrays = {k: data[k] for k in data.files}
+    with Recorder(run_dir.file(RECORDING_FILE), model,
+                  application_id=f"twin-{scenario.name}") as rec:
+        frames = record_timeseries(rec, arrays, results.get("phases"))
+        if run_dir.file(PARTICLES_FILE).is_file():
+            log_particle_file(rec, run_dir.file(PARTICLES_FILE))
+    log.info("recording.rrd: %d frames", frames)
+    plot_timeseries(series, run_dir.file("timeseries.png"), scenario.name)
 
 
 def _accepted(function: Callable, available: dict[str, Any]) -> dict[str, Any]:

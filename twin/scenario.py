@@ -33,18 +33,23 @@ KINDS = ("mistral", "dem", "twin", "sweep")
 
 #: Kinds assembled here from blocks: top-level key -> (``"module:Class"`` of its @block schema or
 #: of a union of @blocks told apart by ``type``, whether the block is required). An absent
-#: optional block is its defaults (a union: None).
+#: optional block is its defaults (None if it has required keys or is a union).
 KIND_BLOCKS: dict[str, dict[str, tuple[str, bool]]] = {
     "dem": {"dem": ("dem.config:DemConfig", True), "output": ("dem.config:OutputConfig", False),
             "experiment": ("twin.experiment:Experiment", False)},
     "sweep": {"sweep": ("twin.sweep_config:SweepConfig", True)},
 }
 
+#: Kinds whose blocks are declared by the owning module: ``"module:TABLE"`` of a mapping
+#: key -> (class or ``"module:Class"``, required), merged into KIND_BLOCKS.
+KIND_BLOCK_TABLES: dict[str, str] = {
+    "twin": "twin.twin_config:TWIN_BLOCKS",
+}
+
 #: Kinds whose owning module validates the whole mapping: ``"module:function"`` taking the raw
 #: scenario and returning its loaded config (raising InputError).
 KIND_LOADERS: dict[str, str] = {
     "mistral": "twin.mistral_config:load_scenario",
-    "twin": "twin.twin_config:load_scenario",
 }
 
 #: Where ``twin list`` and scenario names look.
@@ -125,8 +130,11 @@ def _import(target: str) -> Any:
 def block_classes(kind: str) -> dict[str, tuple[type, bool]]:
     """The schema classes of `kind`'s blocks: key -> (class, required); NotAvailable if missing."""
     try:
-        return {key: (_import(target), required) for key, (target, required)
-                in KIND_BLOCKS[kind].items()}
+        table = dict(KIND_BLOCKS.get(kind, {}))
+        if kind in KIND_BLOCK_TABLES:
+            table.update(_import(KIND_BLOCK_TABLES[kind]))
+        return {key: (_import(target) if isinstance(target, str) else target, required)
+                for key, (target, required) in table.items()}
     except LookupError as exc:
         raise NotAvailable(kind, str(exc.args[0])) from None
 
@@ -162,10 +170,20 @@ def validate(raw: dict, deep: bool = False) -> Scenario:
         elif required:
             raise InputError(key, f"missing required block for kind '{header.kind}'")
         else:
-            blocks[key] = load(cls, {}, key) if dataclasses.is_dataclass(cls) else None
+            blocks[key] = _defaults(cls, key)
     if deep and header.kind == "dem":
         probe_dem(raw["dem"])
     return Scenario(header, blocks, raw)
+
+
+def _defaults(cls: Any, key: str) -> Any:
+    """An absent optional block: its defaults, or None if it has required fields or is a union."""
+    if not dataclasses.is_dataclass(cls):
+        return None
+    try:
+        return load(cls, {}, key)
+    except InputError:
+        return None
 
 
 def probe_dem(raw_dem: dict) -> None:
