@@ -69,6 +69,14 @@ class _Builder:
             i0, i1, j0, j1 = i0[:, :-1], i1[:, :-1], i0[:, 1:], i1[:, 1:]
         self.quads(i0, j0, j1, i1)
 
+    def tri_matching(self, faces) -> None:
+        """Add a cap, flipped if needed so that its edges run against those already present."""
+        faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+        present = {tuple(e) for f in self.faces for e in f[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)}
+        cap_edges = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+        same = sum(tuple(e) in present for e in cap_edges)
+        self.tri(faces[:, ::-1] if same else faces)
+
     def mesh(self) -> trimesh.Trimesh:
         mesh = trimesh.Trimesh(np.vstack(self.points), np.vstack(self.faces), process=False)
         if mesh.volume < 0:
@@ -403,16 +411,19 @@ def _labyrinth(concept: int, a_in: float, b_in: float, height: float, t: float, 
     labyrinth inlet); a bottom barrier standing on the floor at y = 0.25 b, 0.35 H tall (upright in
     1 and 2, leaning 45 deg towards the flat wall in 3 for a sharper trapping corner); in 2 and 3 a
     45 deg chamfer plate across the lower corner at the curved (apex) side, legs 0.3 H, which
-    reflects particles towards the labyrinth. Each plate spans the cavity width at its height.
+    reflects particles towards the labyrinth. Each plate spans the cavity width at its height and
+    reaches half a wall thickness into the walls it stands on.
     """
     x_axis = np.array([1.0, 0.0, 0.0])
     plates = []
 
-    def add(origin, direction, length):
+    def add(root, direction, length):
+        # Roots and side edges reach t/2 into the walls, so no vertex lies on a wall surface.
         direction = np.asarray(direction, float) / np.linalg.norm(direction)
+        origin = root - direction * t / 2
         polygon = _strip_polygon(
-            0.0, length,
-            lambda s: _cavity_half_width(origin[1] + s * direction[1], a_in, b_in, t), h)
+            0.0, length + t / 2,
+            lambda s: _cavity_half_width(origin[1] + s * direction[1], a_in, b_in, t) + t / 2, h)
         plates.append(_plate(polygon, t, origin, direction, x_axis, h))
 
     tilt_top = math.radians(45 if concept >= 2 else 0)
@@ -435,12 +446,13 @@ def _grid(a_in: float, b_in: float, height: float, t: float, pitch: float, botto
     n_x = math.floor((a_in - pitch / 3) / pitch)
     for k in range(-n_x, n_x + 1):
         x = k * pitch
-        depth = b_in * math.sqrt(1 - (x / a_in) ** 2)
-        rect = np.array([[t, z0], [t + depth, z0], [t + depth, height], [t, height]])
+        depth = b_in * math.sqrt(1 - (x / a_in) ** 2) + t  # ends t/2 inside the walls
+        rect = np.array([[t / 2, z0], [t / 2 + depth, z0], [t / 2 + depth, height],
+                         [t / 2, height]])
         plates.append(_plate(rect, t, [x - t / 2, 0, 0], [0, 1, 0], [0, 0, 1], h))
     y = t + pitch
     while y < t + b_in - pitch / 3:
-        half = float(_cavity_half_width(np.array([y]), a_in, b_in, t)[0])
+        half = float(_cavity_half_width(np.array([y]), a_in, b_in, t)[0]) + t / 2
         rect = np.array([[-half, z0], [half, z0], [half, height], [-half, height]])
         plates.append(_plate(rect, t, [0, y + t / 2, 0], [1, 0, 0], [0, 0, 1], h))
         y += pitch
@@ -525,8 +537,8 @@ def curved_scoop(*, length_m: float = 0.020, width_m: float = 0.008, height_m: f
     is the arc length of the outer bottom, the open front at -x, the back wall at +x (a positive
     rotation about +y moves the scoop towards -x, front first). Width along y, height radial.
 
-    Made of two closed components that share the plane of the back wall's front face: the U
-    channel (bottom and side walls) and the back wall.
+    One closed solid: the U channel (bottom and side walls) swept along the arc, ending in the
+    back wall (full cross-section) over the last `wall_thickness_m` of the arc.
     """
     where = "curved_scoop"
     length = _positive(where, "length_m", length_m)
@@ -543,35 +555,51 @@ def curved_scoop(*, length_m: float = 0.020, width_m: float = 0.008, height_m: f
                          f"must exceed the height and length / pi, got {radius} m")
     w = width / 2
     r_top = radius - height
-    # U profile in (y, r), counter-clockwise seen from the front (-x).
-    u_profile = np.array([[-w, radius], [w, radius], [w, r_top], [w - t, r_top],
-                          [w - t, radius - t], [-w + t, radius - t], [-w + t, r_top],
-                          [-w, r_top]])
-    u_profile = _polyline(np.vstack([u_profile, u_profile[:1]]), h)
-    box = np.array([[-w, radius], [w, radius], [w, r_top], [-w, r_top]])
-    box = _polyline(np.vstack([box, box[:1]]), h)
+    # Profiles in (y, r): A = outer boundary from the right post top round the outside to the
+    # left post top; I = cavity side of the U (left post top -> floor -> right post top); T = top
+    # of the back wall between the post tops. U channel loop = A + I, back wall loop = A + T.
+    path_a = _polyline(np.array([[w - t, r_top], [w, r_top], [w, radius], [-w, radius],
+                                 [-w, r_top], [-w + t, r_top]]), h)
+    path_a = np.vstack([path_a, [[-w + t, r_top]]])
+    path_i = _polyline(np.array([[-w + t, r_top], [-w + t, radius - t], [w - t, radius - t],
+                                 [w - t, r_top]]), h)[1:]
+    path_t = _polyline(np.array([[-w + t, r_top], [w - t, r_top]]), h)[1:]
     span = length / radius
-    back = span / 2 - t / radius
-    channel = _sweep_about_y(u_profile, -span / 2, back, h / radius)
-    wall = _sweep_about_y(box, back, span / 2, h / radius)
-    return trimesh.util.concatenate([channel, wall])
-
-
-def _sweep_about_y(profile: np.ndarray, th0: float, th1: float, dth: float) -> trimesh.Trimesh:
-    """Closed solid: simple polygon `profile` (y, r) [n, 2] swept about +y at angles th0..th1
-    measured from -z towards -x (point = (-r sin th, y, -r cos th)), with ear-clipped end caps."""
-    if _signed_area(profile) < 0:
-        profile = profile[::-1]
-    n = max(1, math.ceil((th1 - th0) / dth))
+    th_back = span / 2 - t / radius
+    n_u = max(1, math.ceil((th_back + span / 2) * radius / h))
+    n_b = max(1, math.ceil(t / h))
     builder = _Builder()
-    y, r = profile[:, 0], profile[:, 1]
-    rings = builder.add(np.stack([np.column_stack([-r * math.sin(a), y, -r * math.cos(a)])
-                                  for a in np.linspace(th0, th1, n + 1)]))
-    builder.loft(rings)
-    caps = _ear_clip(profile)
-    builder.tri(rings[0][caps[:, ::-1]])
-    builder.tri(rings[-1][caps])
+
+    def ring(profile, angle):
+        y, r = profile[:, 0], profile[:, 1]
+        return np.column_stack([-r * math.sin(angle), y, -r * math.cos(angle)])
+
+    u_angles = np.linspace(-span / 2, th_back, n_u + 1)
+    b_angles = np.linspace(th_back, span / 2, n_b + 1)
+    a_idx = builder.add(np.stack([ring(path_a, th) for th in u_angles[:-1]] + [
+        ring(path_a, th) for th in b_angles]))            # rings 0..n_u-1 (U), n_u.. (back)
+    i_idx = builder.add(np.stack([ring(path_i, th) for th in u_angles]))
+    t_idx = builder.add(np.stack([ring(path_t, th) for th in b_angles]))
+    u_rings = np.concatenate([a_idx[: n_u + 1], i_idx], axis=1)
+    b_rings = np.concatenate([a_idx[n_u:], t_idx], axis=1)
+    builder.loft(u_rings)
+    builder.loft(b_rings)
+    u_loop = np.vstack([path_a, path_i])
+    b_loop = np.vstack([path_a, path_t])
+    builder.tri_matching(u_rings[0][_ear_clip_any(u_loop)])
+    builder.tri_matching(b_rings[-1][_ear_clip_any(b_loop)])
+    face_loop = np.vstack([path_a[-1:], path_i, path_a[:1], path_t[::-1]])
+    face_idx = np.concatenate([a_idx[n_u, -1:], i_idx[-1], a_idx[n_u, :1], t_idx[0][::-1]])
+    builder.tri_matching(face_idx[_ear_clip_any(face_loop)])
     return builder.mesh()
+
+
+def _ear_clip_any(polygon: np.ndarray) -> np.ndarray:
+    """Ear-clipped triangles of a simple polygon of either orientation (indices into it)."""
+    if _signed_area(polygon) >= 0:
+        return _ear_clip(polygon)
+    n = len(polygon)
+    return (n - 1 - _ear_clip(polygon[::-1]))[:, ::-1]
 
 
 def _signed_area(polygon: np.ndarray) -> float:
