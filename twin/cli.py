@@ -102,7 +102,7 @@ def cmd_list(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from twin.runners import run_scenario
+    from twin.runners import resumable, run_scenario
 
     if args.resume is not None:
         if args.file or args.overrides or args.scale is not None or args.out is not None:
@@ -120,6 +120,8 @@ def cmd_run(args) -> int:
         raw = scenarios.load_raw(args.file, args.overrides, args.scale)
         seed, overrides, checkpoint_s = args.seed, tuple(args.overrides), args.checkpoint_s
     scenario = scenarios.validate(raw)
+    if args.resume is not None and not resumable(scenario.kind):
+        raise InputError("--resume", f"{scenario.kind} runs write no checkpoints; run it again")
     if args.resume is None:
         run_dir = RunDir.create(scenario.name, args.out)
         run_dir.write_setup(raw, {

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import inspect
 import logging
 import time
@@ -43,14 +44,14 @@ def runner(kind: str) -> Callable:
 
 
 def run_dem(scenario: Scenario, out_dir: Path, seed: int, progress: Progress,
-            checkpointer: Checkpointer) -> dict:
+            checkpointer: Checkpointer | None) -> dict:
     """A ``kind: dem`` run (:func:`dem.output.run_dem_scenario`) and its ``experiment:``, if any."""
     try:
         run_dem_scenario = _import("dem.output:run_dem_scenario")
     except LookupError as exc:
         raise NotAvailable("dem", str(exc.args[0])) from None
     available = {"raw_scenario": scenario.raw, "out_dir": out_dir, "seed": seed,
-                 "progress": progress, "checkpointer": checkpointer}
+                 "progress": progress, "checkpointer": checkpointer}  # given if it takes them
     results = run_dem_scenario(**_accepted(run_dem_scenario, available)) or {}
     test = scenario.blocks.get("experiment")
     if test is not None:
@@ -58,6 +59,12 @@ def run_dem(scenario: Scenario, out_dir: Path, seed: int, progress: Progress,
 
         results = {**results, **measure(test, scenario.blocks["dem"], out_dir)}
     return results
+
+
+def resumable(kind: str) -> bool:
+    """Whether runs of `kind` take a checkpointer (write checkpoints, resume, stop on Ctrl-C)."""
+    run = _import("dem.output:run_dem_scenario") if kind == "dem" else runner(kind)
+    return "checkpointer" in inspect.signature(run).parameters
 
 
 def duration_s(scenario: Scenario) -> float:
@@ -96,8 +103,11 @@ def run_scenario(
         "as_json": as_json,
     }
     duration = duration_s(scenario)
+    # Ctrl-C is caught (checkpoint, then stop) only where the runner polls a checkpointer.
+    checkpointer = (Checkpointer(run_dir.file(CHECKPOINT_DIR), checkpoint_interval_s)
+                    if resumable(scenario.kind) else None)
     with Progress(duration, scenario.name, enabled=show_progress and duration > 0) as progress:
-        with Checkpointer(run_dir.file(CHECKPOINT_DIR), checkpoint_interval_s) as checkpointer:
+        with checkpointer or contextlib.nullcontext():
             available.update(progress=progress, checkpointer=checkpointer)
             results = run(**_accepted(run, available))
     results = results if isinstance(results, dict) else {}
