@@ -417,12 +417,12 @@ def _labyrinth(concept: int, a_in: float, b_in: float, height: float, t: float, 
     x_axis = np.array([1.0, 0.0, 0.0])
     plates = []
 
-    def add(root, direction, length):
+    def add(root, direction, length, into_root=True):
         # Roots and side edges reach t/2 into the walls, so no vertex lies on a wall surface.
         direction = np.asarray(direction, float) / np.linalg.norm(direction)
-        origin = root - direction * t / 2
+        origin = root - direction * t / 2 if into_root else root
         polygon = _strip_polygon(
-            0.0, length + t / 2,
+            0.0, length + (t / 2 if into_root else 0.0),
             lambda s: _cavity_half_width(origin[1] + s * direction[1], a_in, b_in, t) + t / 2, h)
         plates.append(_plate(polygon, t, origin, direction, x_axis, h))
 
@@ -433,7 +433,7 @@ def _labyrinth(concept: int, a_in: float, b_in: float, height: float, t: float, 
     if concept >= 2:
         leg = 0.3 * height
         apex = t + b_in
-        add(np.array([0.0, apex - leg, t]), [0, 1, 1], leg * math.sqrt(2))
+        add(np.array([0.0, apex - leg, t]), [0, 1, 1], leg * math.sqrt(2), into_root=False)
     return plates
 
 
