@@ -218,3 +218,22 @@ def test_sweep_runs_retries_reports_and_resumes(tmp_path, cluster_client):
     assert changed == {failed_id}
     assert int(calls_after[failed_id]) == int(calls_before[failed_id]) + 2
     assert again["finished"] == 4
+
+
+def test_parameter_expressions_move_several_fields():
+    from twin.sweep_config import evaluate
+
+    assert evaluate("(6.5 + x / 2) / 1000", 2) == pytest.approx(0.0075)
+    assert evaluate("-x * 2 * pi / 60 * cos(radians(45))", 2000) == pytest.approx(-148.096, abs=1e-3)
+    assert evaluate("x", 6) == 6 and isinstance(evaluate("x", 6), int)  # kept as given
+    with pytest.raises(Exception, match="only numbers"):
+        evaluate("__import__('os').getcwd()", 1)
+    base = {"kind": "dem", "name": "b", "w": [{"y": 0.0075}, {"y": -0.0075}]}
+    gap = {"code": "DT", "set": {"w.0.y": "(6.5 + x / 2) / 1000", "w.1.y": "-(6.5 + x / 2) / 1000"},
+           "values": [2, 6, 10], "baseline": 2}
+    config = load(SweepConfig, {"base": base, "one_at_a_time": [gap]}, "sweep")
+    points = sweep.plan(config, check=False)
+    assert [p.labels for p in points] == [["baseline", "DT1"], ["DT2"], ["DT3"]]
+    assert points[1].overrides == {"w.0.y": pytest.approx(0.0095), "w.1.y": pytest.approx(-0.0095)}
+    with pytest.raises(Exception, match="exactly one of field, set"):
+        load(SweepConfig, {"base": base, "one_at_a_time": [{**gap, "field": "w.0.y"}]}, "sweep")

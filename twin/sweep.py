@@ -40,7 +40,7 @@ from dem.errors import InputError
 from dem.schema import apply_override
 from twin.rundir import RunDir, atomic_write_json, atomic_write_text
 from twin.scenario import Scenario, scale_scenario, validate
-from twin.sweep_config import SweepConfig
+from twin.sweep_config import Parameter, SweepConfig, evaluate
 
 log = logging.getLogger("twin.sweep")
 
@@ -74,6 +74,16 @@ def _same(a: Any, b: Any) -> bool:
     if isinstance(a, numbers) and isinstance(b, numbers) and not isinstance(a, bool):
         return float(a) == float(b)
     return a == b
+
+
+def parameter_overrides(parameter: Parameter, value: Any, base: dict) -> dict[str, Any]:
+    """The fields a one-at-a-time set changes for `value` (none at its baseline value)."""
+    if parameter.baseline is not None and _same(value, parameter.baseline):
+        return {}
+    if parameter.field is not None:
+        return {parameter.field: value}
+    return {key: evaluate(expression, value, f"set.{key}")
+            for key, expression in parameter.set.items()}
 
 
 def point_id(overrides: dict[str, Any]) -> str:
@@ -119,7 +129,7 @@ def plan(config: SweepConfig, check: bool = True) -> list[Point]:
     add({}, "baseline", "sweep.base")
     for i, parameter in enumerate(config.one_at_a_time):
         for j, value in enumerate(parameter.values):
-            add({parameter.field: value}, f"{parameter.code}{j + 1}",
+            add(parameter_overrides(parameter, value, base), f"{parameter.code}{j + 1}",
                 f"sweep.one_at_a_time.{i}.values.{j}")
     if config.factorial:
         axes = [factor.values for factor in config.factorial]
@@ -337,8 +347,9 @@ def sensitivity(config: SweepConfig, points: list[Point], done: dict[str, dict])
         for i, parameter in enumerate(config.one_at_a_time):
             records = []
             for value in parameter.values:
-                kept = {} if _same(get_dotted(base, parameter.field), value) else {parameter.field: value}
-                pid = point_id(kept)
+                overrides = parameter_overrides(parameter, value, base)
+                pid = point_id({k: v for k, v in overrides.items()
+                                if not _same(get_dotted(base, k), v)})
                 records.append(done.get(pid) if pid in known else None)
             x = np.array(parameter.values, dtype=np.float64)
             for s, stat in enumerate(stats):

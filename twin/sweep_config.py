@@ -18,19 +18,33 @@ Example (the DEM-parameter sensitivity analysis of §4.3.1.3, tables 4.6-4.7)::
 
 from __future__ import annotations
 
+import ast
+import math
+import operator
 from typing import Any, Literal
 
+from dem.errors import InputError
 from dem.schema import block, spec
 
 
 @block
 class Parameter:
-    """One simulation set of a one-at-a-time sensitivity analysis (a row of tables 4.6/4.18)."""
+    """One simulation set of a one-at-a-time sensitivity analysis (a row of tables 4.6/4.18).
+
+    Either `field` is set to each value, or every key of `set` is set to its expression of the
+    value ``x`` (for parameters that move several fields: the gap between the cutters sets both
+    cutters' positions, ``"(6.5 + x / 2) / 1000"`` with x in mm). Expressions use numbers,
+    ``x``, ``pi``, + - * / **, and sin, cos, tan, sqrt, radians, degrees.
+    """
 
     code: str = spec("set code; points are named code + 1, 2, 3 (table 4.7: 'AS' -> AS1, AS2, AS3)")
     label: str = spec("parameter name in the result tables", default="")
-    field: str = spec("dotted key path of the varied field in the base scenario")
-    values: list[Any] = spec("values tried; one equal to the base value is the baseline run")
+    field: str | None = spec("dotted key path set to each value", default=None)
+    set: dict[str, str] = spec("dotted key path -> expression of the value x", default={})
+    values: list[Any] = spec("values tried (the trend line is fitted over them)")
+    baseline: float | None = spec(
+        "the value that is the base scenario itself (null: a value equal to the base's `field`)",
+        default=None)
     np: int | None = spec(
         "published papers on measuring it directly (table 4.11) for FOM_3 (eq. 4.26); "
         "null: FOM_3 = 0 (tables 4.23-4.26)",
@@ -40,6 +54,47 @@ class Parameter:
     def __post_init__(self):
         if len(self.values) < 2:
             raise ValueError(f"{self.code}: give at least two values to fit a trend line")
+        if (self.field is None) == (not self.set):
+            raise ValueError(f"{self.code}: give exactly one of field, set")
+        for key, expression in self.set.items():
+            evaluate(expression, 1.0, f"set.{key}")  # refuses a bad expression at load
+
+
+_FUNCTIONS = {"sin": math.sin, "cos": math.cos, "tan": math.tan, "sqrt": math.sqrt,
+              "radians": math.radians, "degrees": math.degrees}
+_OPERATORS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+              ast.Div: operator.truediv, ast.Pow: operator.pow, ast.USub: operator.neg,
+              ast.UAdd: operator.pos}
+
+
+def evaluate(expression: str, x: Any, path: str = "set") -> Any:
+    """Value of an arithmetic `expression` of ``x`` (``"x"`` alone returns `x` unchanged)."""
+    if expression.strip() == "x":
+        return x
+
+    def value(node: ast.AST) -> float:
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
+            return node.value
+        if isinstance(node, ast.Name) and node.id in ("x", "pi"):
+            return x if node.id == "x" else math.pi
+        if isinstance(node, ast.BinOp) and type(node.op) in _OPERATORS:
+            return _OPERATORS[type(node.op)](value(node.left), value(node.right))
+        if isinstance(node, ast.UnaryOp) and type(node.op) in _OPERATORS:
+            return _OPERATORS[type(node.op)](value(node.operand))
+        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                and node.func.id in _FUNCTIONS and len(node.args) == 1 and not node.keywords):
+            return _FUNCTIONS[node.func.id](value(node.args[0]))
+        raise InputError(path, f"{expression!r}: only numbers, x, pi, + - * / ** and "
+                               f"{', '.join(_FUNCTIONS)} are allowed")
+
+    try:
+        tree = ast.parse(expression, mode="eval")
+    except SyntaxError:
+        raise InputError(path, f"{expression!r} is not an arithmetic expression") from None
+    try:
+        return float(value(tree.body))
+    except (TypeError, ZeroDivisionError, OverflowError, ValueError) as exc:
+        raise InputError(path, f"{expression!r} with x = {x!r}: {exc}") from None
 
 
 @block
