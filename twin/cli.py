@@ -82,8 +82,7 @@ def cmd_validate(args) -> int:
     if scenario.kind == "sweep":
         from twin.sweep import plan
 
-        points = plan(scenario.blocks["sweep"])
-        print(f"{args.file}: {len(points)} unique points, each valid")
+        print(f"{args.file}: {len(plan(scenario.blocks['sweep'], check=False))} unique points")
     print(f"{args.file}: ok ({scenario.kind} scenario '{scenario.name}')")
     return 0
 

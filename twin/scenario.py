@@ -144,7 +144,7 @@ def validate(raw: dict, deep: bool = False) -> Scenario:
 
     With `deep`, a ``dem`` scenario is also built once (:func:`probe_dem`) so that cross-field
     checks (materials and pairs used, mesh files, the time step against eq. 4.21, initial
-    overlaps) are made without running it.
+    overlaps) are made without running it, and every point of a sweep is validated.
     """
     if not isinstance(raw, dict):
         raise InputError("", "a scenario is a mapping of keys at the top level")
@@ -173,6 +173,10 @@ def validate(raw: dict, deep: bool = False) -> Scenario:
             blocks[key] = _defaults(cls, key)
     if deep and header.kind == "dem":
         probe_dem(raw["dem"])
+    if deep and header.kind == "sweep":
+        from twin.sweep import plan  # each point, validated (sweep imports this module)
+
+        plan(blocks["sweep"])
     return Scenario(header, blocks, raw)
 
 
