@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
 from dem.errors import InputError
 from twin import cli
@@ -15,6 +16,33 @@ from twin.scenario import NotAvailable, library, load_raw, scale_scenario, valid
 
 FILES = library()
 SMOKE_SCALE = "0.001"  # a 187,500-particle bed becomes ~190 particles
+SMOKE_DURATION_S = 2e-3  # longer runs are cut to this (a drop test's bounce takes 0.3 ms)
+
+
+def _smoke(raw: dict) -> dict:
+    """A scenario shrunk in time for the smoke run (--scale shrinks it in particles): durations
+    cut to SMOKE_DURATION_S; a sweep keeps two values of its first set (and no factorial)."""
+    for key in ("dem", "twin"):
+        block = raw.get(key)
+        if isinstance(block, dict):
+            duration = block.get("duration_s")
+            if duration is None or duration > SMOKE_DURATION_S:
+                block["duration_s"] = SMOKE_DURATION_S
+    sweep = raw.get("sweep")
+    if raw["kind"] == "sweep":
+        _smoke(sweep["base"])
+        sweep["one_at_a_time"] = [{**s, "values": s["values"][:2]}
+                                  for s in sweep.get("one_at_a_time", [])[:1]]
+        sweep["factorial"] = [{**f, "values": f["values"][:2]} for f in sweep.get("factorial", [])]
+        sweep["workers"] = 1
+    return raw
+
+
+def _kind_runs(raw: dict) -> None:
+    """NotAvailable if the scenario's runner (a sweep: its base's) has not landed."""
+    runner(raw["kind"])
+    if raw["kind"] == "sweep":
+        _kind_runs(raw["sweep"]["base"])
 
 
 def test_library_is_not_empty():
@@ -34,14 +62,16 @@ def test_scenario_validates_and_names_its_reference(path):
 
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
 def test_scenario_runs_at_small_scale(path, tmp_path, capsys):
-    raw = load_raw(path)
+    raw = _smoke(load_raw(path))
     try:
-        runner(raw["kind"])
+        _kind_runs(raw)
         validate(raw)
     except NotAvailable as exc:
         pytest.skip(str(exc))
     out = tmp_path / "run"
-    status = cli.main(["run", str(path), "--scale", SMOKE_SCALE, "--out", str(out),
+    smoke_file = tmp_path / path.name
+    smoke_file.write_text(yaml.safe_dump(raw))
+    status = cli.main(["run", str(smoke_file), "--scale", SMOKE_SCALE, "--out", str(out),
                        "--no-progress"])
     assert status == 0, capsys.readouterr().err
     results = json.loads((out / "results.json").read_text())

@@ -1,7 +1,8 @@
 """The ``twin`` command: validate, list, run, mistral, sweep and bench scenarios.
 
 Every user error ends the command with one line on stderr and exit status 2 (a simulation that
-blew up: 3; a run stopped with Ctrl-C after writing its checkpoint: 130). No tracebacks.
+blew up: 3; a sweep with failed points: 1; a run stopped with Ctrl-C after writing its
+checkpoint: 130). No tracebacks.
 """
 
 from __future__ import annotations
@@ -16,9 +17,11 @@ from dem.errors import BlowUpError, InputError
 from twin import scenario as scenarios
 from twin.checkpoint import Interrupted
 from twin.rundir import RunDir
+from twin.sweep import SweepIncomplete
 
 EXIT_USER_ERROR = 2
 EXIT_BLOW_UP = 3
+EXIT_SWEEP_INCOMPLETE = 1
 EXIT_INTERRUPTED = 130
 
 
@@ -202,6 +205,8 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(str(exc), EXIT_USER_ERROR)
     except BlowUpError as exc:
         return _fail(str(exc), EXIT_BLOW_UP)
+    except SweepIncomplete as exc:
+        return _fail(str(exc), EXIT_SWEEP_INCOMPLETE)
     except KeyboardInterrupt:
         return _fail("interrupted", EXIT_INTERRUPTED)
     except BrokenPipeError:  # output piped into `head`: stop quietly

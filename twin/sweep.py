@@ -210,9 +210,22 @@ def run_sweep(
     return summary
 
 
+class SweepIncomplete(RuntimeError):
+    """Some points of a sweep failed twice; their errors are in ``points/<id>.error.json``."""
+
+
 def run_sweep_scenario(scenario: Scenario, out_dir: Path) -> dict:
-    """``twin run`` of a sweep scenario: the sweep with an embedded cluster into the run directory."""
-    return run_sweep(scenario, out_dir)
+    """``twin run`` of a sweep scenario: the sweep with an embedded cluster into the run directory.
+
+    Raises:
+        SweepIncomplete: if a point failed (the finished ones are kept; run again to retry).
+    """
+    summary = run_sweep(scenario, out_dir)
+    if summary["failed"]:
+        first = next(iter(summary["errors"].values()))
+        raise SweepIncomplete(f"{summary['failed']} of {summary['points']} points failed (first: "
+                              f"{first}); errors in {Path(out_dir) / POINTS_DIR}/*.error.json")
+    return summary
 
 
 def _client(scheduler: str | None, workers: int):
