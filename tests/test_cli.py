@@ -130,3 +130,41 @@ def test_errors_are_one_line_without_traceback(tmp_path):
         done = _twin(*args)
         assert done.returncode == 2, args
         assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr, args
+
+
+TWIN_MJCF = """
+<mujoco model="twin_cli_test">
+  <option integrator="implicitfast" timestep="0.0002"/>
+  <worldbody>
+    <geom name="floor" type="plane" size="0.2 0.2 0.01"/>
+    <body name="arm_link" pos="0 0 0.1">
+      <joint name="shoulder_joint" type="hinge" axis="0 1 0"/>
+      <geom name="arm_geom" type="capsule" size="0.01 0.05" pos="0.05 0 0" zaxis="1 0 0"/>
+      <body name="tool_link" pos="0.1 0 0">
+        <geom name="tool_geom" type="box" size="0.01 0.01 0.01"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator><position name="shoulder" joint="shoulder_joint" kp="10"/></actuator>
+</mujoco>
+"""
+
+
+def test_twin_run_records_the_body_tree(tmp_path):
+    from twin.recording import summarise
+
+    (tmp_path / "arm.xml").write_text(TWIN_MJCF)
+    (tmp_path / "arm.yaml").write_text(yaml.safe_dump({
+        "kind": "twin", "name": "arm_only", "reference": "test (MuJoCo only, no particles)",
+        "twin": {"model": {"file": str(tmp_path / "arm.xml"), "keyframe": None},
+                 "hold_joints": ["shoulder_joint"], "duration_s": 0.01}}))
+    out = tmp_path / "run"
+    assert cli.main(["run", str(tmp_path / "arm.yaml"), "--out", str(out), "--no-progress"]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["mujoco_steps"] == 50  # 0.01 s / 0.0002 s
+    entities = summarise(out / "recording.rrd")
+    # one frame per recorded MuJoCo step, under paths mirroring the MJCF body tree
+    assert entities["world/arm_link"]["frames"] == 50
+    assert entities["world/arm_link/tool_link"]["frames"] == 50
+    assert entities["world/arm_link/tool_link/tool_geom"]["static"]
+    assert (out / "timeseries.png").stat().st_size > 0
