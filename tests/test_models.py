@@ -223,3 +223,17 @@ def test_scoop_wrist_drives_the_scooping_arc():
     turned = math.degrees(math.acos(before @ after / (before @ before)))
     assert turned == pytest.approx(17.0, abs=0.1)
     assert np.linalg.norm(data.body("scoop_link").xpos - axis_point) < 1e-3
+
+
+def test_lander_carrying_the_dual_rasp_arm_rests_on_its_footpads():
+    spec = model_builders.lander_with_arm_spec(legs=3, arm="dual_rasp_arm", slope_deg=(0.0, -10.0))
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    step_for(model, data, 2.0)
+    assert warnings(data) == {}
+    assert data.joint("shoulder_pitch_joint").qpos[0] == pytest.approx(0.553, abs=1e-3)
+    # Lander + arm weight reaches the ground through the pads (0.5 %: as the bare lander).
+    total = mujoco.mj_getTotalmass(model) * 0.113 * math.cos(math.radians(10))
+    forces = model_builders.footpad_forces_N(model, data, 3)
+    assert forces[:, 2].sum() == pytest.approx(total, rel=5e-3)
