@@ -68,70 +68,86 @@ ON_FACE_TOLERANCE = 1e-9
 """Distance below which a point lies on a face, relative to the mesh's bounding radius."""
 
 
-@njit(cache=True)
-def _on_face(x, y, z, vertices, faces, normals, f, tol):
+@njit(cache=True, inline="always")
+def _on_face(x, y, z, vertices, faces, normals, spheres, f, tol):
     """True if point (x, y, z) lies on face f within distance `tol`."""
-    a = vertices[faces[f, 0]]
-    plane = (x - a[0]) * normals[f, 0] + (y - a[1]) * normals[f, 1] + (z - a[2]) * normals[f, 2]
+    sx = x - spheres[f, 0]
+    sy = y - spheres[f, 1]
+    sz = z - spheres[f, 2]
+    if sx * sx + sy * sy + sz * sz > (spheres[f, 3] + tol) ** 2:
+        return False
+    a = faces[f, 0]
+    plane = ((x - vertices[a, 0]) * normals[f, 0] + (y - vertices[a, 1]) * normals[f, 1]
+             + (z - vertices[a, 2]) * normals[f, 2])
     if abs(plane) > tol:
         return False
-    qx, qy, qz, _ = mg.closest_point_on_triangle(
-        x, y, z, a, vertices[faces[f, 1]], vertices[faces[f, 2]]
-    )
+    qx, qy, qz, _ = mg.closest_point_on_face(x, y, z, vertices, faces, f)
     return (qx - x) ** 2 + (qy - y) ** 2 + (qz - z) ** 2 <= tol * tol
 
 
 @njit(cache=True)
-def particle_contacts(
-    pb, radius, vertices, faces, normals, grid_origin, cell_m, dims, cell_start, cell_faces, tol,
-    cand_face, cand_q, cand_d2, cand_feature, keep,
-):
-    """Distinct contacts of one sphere (centre `pb` in the mesh frame) with the mesh.
+def cell_index(x, y, z, m, grid_origin, cell_m, dims, cell_base):
+    """Global bin of point (x, y, z) of the frame of mesh m in a packed set, -1 if outside."""
+    i = int(math.floor((x - grid_origin[m, 0]) / cell_m[m]))
+    j = int(math.floor((y - grid_origin[m, 1]) / cell_m[m]))
+    k = int(math.floor((z - grid_origin[m, 2]) / cell_m[m]))
+    if i < 0 or j < 0 or k < 0 or i >= dims[m, 0] or j >= dims[m, 1] or k >= dims[m, 2]:
+        return -1
+    return cell_base[m] + (i * dims[m, 1] + j) * dims[m, 2] + k
+
+
+@njit(cache=True)
+def particle_contacts(x, y, z, radius, cell, tol, vertices, faces, normals, spheres, cell_start,
+                      cell_faces, scratch):
+    """Distinct contacts of one sphere with a mesh of a packed set (``MeshSet.geometry``).
 
     Args:
-        pb: float64[3] sphere centre in the mesh frame (m).
+        x, y, z: sphere centre in the mesh frame (m).
         radius: sphere radius (m), at most the reach the faces were binned with.
-        vertices, faces, normals: mesh frame vertices [V,3] (m), faces [F,3], unit normals [F,3].
-        grid_origin, cell_m, dims, cell_start, cell_faces: the bins of ``bin_faces``.
-        tol: on-face distance tolerance (m).
-        cand_face, cand_q, cand_d2, cand_feature, keep: scratch of length >= the largest bin
-            (int64[K], float64[K,3], float64[K], int64[K], bool[K]); filled on return.
+        cell: the centre's bin (``cell_index``, >= 0).
+        tol: on-face distance tolerance of the mesh (m).
+        vertices, ..., cell_faces: arrays of ``MeshSet.geometry``.
+        scratch: (face int64[B], point float64[B,3], distance² float64[B], feature int64[B],
+            keep bool[B]) with B >= the largest bin; filled on return.
 
     Returns:
         The number n of candidates (faces within `radius`); entries 0..n-1 of the scratch hold
         them and ``keep[k]`` tells whether candidate k is a distinct contact (module docstring).
     """
-    i = int(math.floor((pb[0] - grid_origin[0]) / cell_m))
-    j = int(math.floor((pb[1] - grid_origin[1]) / cell_m))
-    k = int(math.floor((pb[2] - grid_origin[2]) / cell_m))
-    if i < 0 or j < 0 or k < 0 or i >= dims[0] or j >= dims[1] or k >= dims[2]:
-        return 0
-    cell = (i * dims[1] + j) * dims[2] + k
+    cand_face, cand_q, cand_d2, cand_feature, keep = scratch
     r2 = radius * radius
     n = 0
     for idx in range(cell_start[cell], cell_start[cell + 1]):
         f = cell_faces[idx]
-        qx, qy, qz, feature = mg.closest_point_on_triangle(
-            pb[0], pb[1], pb[2], vertices[faces[f, 0]], vertices[faces[f, 1]],
-            vertices[faces[f, 2]],
-        )
-        d2 = (pb[0] - qx) ** 2 + (pb[1] - qy) ** 2 + (pb[2] - qz) ** 2
+        sx = x - spheres[f, 0]
+        sy = y - spheres[f, 1]
+        sz = z - spheres[f, 2]
+        if sx * sx + sy * sy + sz * sz >= (radius + spheres[f, 3]) ** 2:
+            continue
+        qx, qy, qz, feature = mg.closest_point_on_face(x, y, z, vertices, faces, f)
+        d2 = (x - qx) ** 2 + (y - qy) ** 2 + (z - qz) ** 2
         if d2 < r2:
             cand_face[n] = f
-            cand_q[n, 0], cand_q[n, 1], cand_q[n, 2] = qx, qy, qz
+            cand_q[n, 0] = qx
+            cand_q[n, 1] = qy
+            cand_q[n, 2] = qz
             cand_d2[n] = d2
             cand_feature[n] = feature
             n += 1
     for t in range(n):
         keep[t] = True
+        # A face-interior point can only lie on a face that is as close (coplanar neighbour,
+        # round-off at the shared edge): on a mesh without self-intersections, a closer face
+        # through it would cut face t.
+        d2_min = 0.0
+        if cand_feature[t] == mg.FACE:
+            d2_min = cand_d2[t] - 2.0 * tol * math.sqrt(cand_d2[t])
         for s in range(n):
             first = cand_d2[s] < cand_d2[t] or (
-                cand_d2[s] == cand_d2[t] and cand_face[s] < cand_face[t]
-            )
-            if first and _on_face(
-                cand_q[t, 0], cand_q[t, 1], cand_q[t, 2], vertices, faces, normals,
-                cand_face[s], tol,
-            ):
+                cand_d2[s] == cand_d2[t] and cand_face[s] < cand_face[t])
+            if first and cand_d2[s] >= d2_min and _on_face(
+                    cand_q[t, 0], cand_q[t, 1], cand_q[t, 2], vertices, faces, normals, spheres,
+                    cand_face[s], tol):
                 keep[t] = False
                 break
     return n
@@ -168,10 +184,10 @@ def mesh_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
         contact_count: [n] int32, incremented by the mesh contacts.
         overlap_ratio: [n], raised to the largest mesh overlap / radius.
     """
-    (vertices, faces, normals, grid_origin, cell_m, dims, cell_base, cell_start, cell_faces,
-     center_b, bound_radius, wall_material, tol, max_bin) = geometry
-    position, quaternion, rotation, v_origin, omega_wall = motion
-    hist_count, hist_normal, hist_shear, hist_roll = history
+    grid_origin, cell_m, dims, cell_base, cell_start = geometry[4:9]
+    center_b, bound_radius, max_bin = geometry[10], geometry[11], geometry[14]
+    position, rotation = motion[0], motion[2]
+    slots_in_use = history[0]
     partial, wrench_sum, evaluations = wrench
     n = position_m.shape[0]
     n_mesh = position.shape[0]
@@ -185,24 +201,43 @@ def mesh_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
     for c in prange(n_chunks):
         scratch = (np.empty(max_bin, dtype=np.int64), np.empty((max_bin, 3)), np.empty(max_bin),
                    np.empty(max_bin, dtype=np.int64), np.empty(max_bin, dtype=np.bool_))
-        work = (np.empty(N_SLOTS, dtype=np.bool_), np.empty((N_SLOTS, 3)),
-                np.empty((N_SLOTS, 3)), np.empty((N_SLOTS, 3)), np.empty(3), np.empty(3),
-                np.empty(3), np.empty(3), np.empty(3), np.empty(3))
-        for m in range(n_mesh):
-            for a in range(6):
-                partial[c, m, a] = 0.0
+        slots = (np.empty(N_SLOTS, dtype=np.bool_), np.empty((N_SLOTS, 3)),
+                 np.empty((N_SLOTS, 3)), np.empty((N_SLOTS, 3)))
+        springs = (np.empty(3), np.empty(3))
+        partial[c, :, :] = 0.0
         for i in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
             if not active[i]:
                 continue
             for m in range(n_mesh):
-                _particle_mesh(
-                    i, m, position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
-                    material_id, pair_params, dt_s, vertices, faces, normals, grid_origin, cell_m,
-                    dims, cell_start[cell_base[m]:cell_base[m + 1]], cell_faces, center_b,
-                    center_w, bound_radius, wall_material, tol, position, rotation, v_origin,
-                    omega_wall, hist_count, hist_normal, hist_shear, hist_roll, partial[c, m],
-                    force_N, torque_Nm, contact_count, overlap_ratio, scratch, work,
-                )
+                # Cull by the bounding sphere, then by the bin of the centre in the mesh frame
+                # (x_b = Rᵀ (x - origin)): written out here, as a call per particle costs more
+                # in reference counting than the test itself.
+                px = position_m[i, 0] - position[m, 0]
+                py = position_m[i, 1] - position[m, 1]
+                pz = position_m[i, 2] - position[m, 2]
+                dx = position_m[i, 0] - center_w[m, 0]
+                dy = position_m[i, 1] - center_w[m, 1]
+                dz = position_m[i, 2] - center_w[m, 2]
+                cell = -1
+                if dx * dx + dy * dy + dz * dz <= (bound_radius[m] + radius_m[i]) ** 2:
+                    bx = rotation[m, 0, 0] * px + rotation[m, 1, 0] * py + rotation[m, 2, 0] * pz
+                    by = rotation[m, 0, 1] * px + rotation[m, 1, 1] * py + rotation[m, 2, 1] * pz
+                    bz = rotation[m, 0, 2] * px + rotation[m, 1, 2] * py + rotation[m, 2, 2] * pz
+                    gi = int(math.floor((bx - grid_origin[m, 0]) / cell_m[m]))
+                    gj = int(math.floor((by - grid_origin[m, 1]) / cell_m[m]))
+                    gk = int(math.floor((bz - grid_origin[m, 2]) / cell_m[m]))
+                    if (0 <= gi < dims[m, 0] and 0 <= gj < dims[m, 1] and 0 <= gk < dims[m, 2]):
+                        cell = cell_base[m] + (gi * dims[m, 1] + gj) * dims[m, 2] + gk
+                        if cell_start[cell] == cell_start[cell + 1]:
+                            cell = -1
+                if cell < 0:
+                    if slots_in_use[m, i] > 0:
+                        _clear_history(history, m, i)
+                    continue
+                _particle_mesh(i, m, c, cell, bx, by, bz, position_m, velocity_mps,
+                               angular_velocity_radps, radius_m, mass_kg, material_id,
+                               pair_params, dt_s, geometry, motion, history, partial, force_N,
+                               torque_Nm, contact_count, overlap_ratio, scratch, slots, springs)
     for c in range(n_chunks):  # fixed order: the same sum on any number of threads
         for m in range(n_mesh):
             for a in range(6):
@@ -211,82 +246,79 @@ def mesh_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
 
 
 @njit(cache=True)
-def _particle_mesh(i, m, position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
-                   material_id, pair_params, dt_s, vertices, faces, normals, grid_origin, cell_m,
-                   dims, cell_start, cell_faces, center_b, center_w, bound_radius, wall_material,
-                   tol, position, rotation, v_origin, omega_wall, hist_count, hist_normal,
-                   hist_shear, hist_roll, wrench, force_N, torque_Nm, contact_count,
-                   overlap_ratio, scratch, work):
-    """Contacts of particle i with mesh m: forces on i, reaction into `wrench` (float64[6])."""
-    claimed, new_normal, new_shear, new_roll, pb, normal, v_rel, w_rel, shear, roll = work
-    cand_face, cand_q, cand_d2, cand_feature, keep = scratch
+def _particle_mesh(i, m, c, cell, bx, by, bz, position_m, velocity_mps, angular_velocity_radps,
+                   radius_m, mass_kg,
+                   material_id, pair_params, dt_s, geometry, motion, history, partial, force_N,
+                   torque_Nm, contact_count, overlap_ratio, scratch, slots, springs):
+    """Contacts of particle i (centre bx, by, bz in the frame of mesh m, in bin `cell`) with
+    mesh m: forces on i, reaction into partial[c, m]."""
+    vertices, faces, normals, spheres = geometry[:4]
+    cell_start, cell_faces = geometry[8:10]
+    wall_material, tol = geometry[12:14]
+    position, _, rotation, v_origin, omega_wall = motion
+    hist_count, hist_normal, hist_shear, hist_roll = history
+    cand_face, cand_q, cand_d2, _, keep = scratch
+    claimed, new_normal, new_shear, new_roll = slots
+    shear, roll = springs
     r = radius_m[i]
-    dx = position_m[i, 0] - center_w[m, 0]
-    dy = position_m[i, 1] - center_w[m, 1]
-    dz = position_m[i, 2] - center_w[m, 2]
-    if dx * dx + dy * dy + dz * dz > (bound_radius[m] + r) ** 2:
-        if hist_count[m, i] > 0:
-            _clear_history(hist_count, hist_normal, hist_shear, hist_roll, m, i)
-        return
-    rot = rotation[m]
     px = position_m[i, 0] - position[m, 0]
     py = position_m[i, 1] - position[m, 1]
     pz = position_m[i, 2] - position[m, 2]
-    for a in range(3):
-        pb[a] = rot[0, a] * px + rot[1, a] * py + rot[2, a] * pz
-    n_cand = particle_contacts(pb, r, vertices, faces, normals, grid_origin[m], cell_m[m],
-                               dims[m], cell_start, cell_faces, tol[m], cand_face, cand_q,
-                               cand_d2, cand_feature, keep)
+    n_cand = particle_contacts(bx, by, bz, r, cell, tol[m], vertices, faces, normals, spheres,
+                               cell_start, cell_faces, scratch)
     if n_cand == 0:
         if hist_count[m, i] > 0:
-            _clear_history(hist_count, hist_normal, hist_shear, hist_roll, m, i)
+            _clear_history(history, m, i)
         return
-    params = pair_params[material_id[i], wall_material[m]]
-    w = angular_velocity_radps
-    claimed[:] = False
-    n_kept = 0
+    mat_i = material_id[i]
+    mat_w = wall_material[m]
+    wx = angular_velocity_radps[i, 0]
+    wy = angular_velocity_radps[i, 1]
+    wz = angular_velocity_radps[i, 2]
+    ox, oy, oz = omega_wall[m, 0], omega_wall[m, 1], omega_wall[m, 2]
+    for s in range(N_SLOTS):
+        claimed[s] = False
     fxi = fyi = fzi = txi = tyi = tzi = 0.0
+    n_kept = 0
     worst = overlap_ratio[i]
     for k in range(n_cand):
         if not keep[k]:
             continue
         d = math.sqrt(cand_d2[k])
         if d > 0.0:
-            nbx = (pb[0] - cand_q[k, 0]) / d
-            nby = (pb[1] - cand_q[k, 1]) / d
-            nbz = (pb[2] - cand_q[k, 2]) / d
+            nbx = (bx - cand_q[k, 0]) / d
+            nby = (by - cand_q[k, 1]) / d
+            nbz = (bz - cand_q[k, 2]) / d
         else:
             f = cand_face[k]
             nbx, nby, nbz = normals[f, 0], normals[f, 1], normals[f, 2]
-        slot = _match_slot(hist_normal[m, i], claimed, nbx, nby, nbz)
+        slot = _match_slot(hist_normal, m, i, claimed, nbx, nby, nbz)
         # World frame normal and springs (stored in the mesh frame; zero for a new contact).
+        nx = rotation[m, 0, 0] * nbx + rotation[m, 0, 1] * nby + rotation[m, 0, 2] * nbz
+        ny = rotation[m, 1, 0] * nbx + rotation[m, 1, 1] * nby + rotation[m, 1, 2] * nbz
+        nz = rotation[m, 2, 0] * nbx + rotation[m, 2, 1] * nby + rotation[m, 2, 2] * nbz
         for a in range(3):
-            normal[a] = rot[a, 0] * nbx + rot[a, 1] * nby + rot[a, 2] * nbz
             shear[a] = 0.0
             roll[a] = 0.0
             if slot >= 0:
                 for b in range(3):
-                    shear[a] += rot[a, b] * hist_shear[m, i, slot, b]
-                    roll[a] += rot[a, b] * hist_roll[m, i, slot, b]
+                    shear[a] += rotation[m, a, b] * hist_shear[m, i, slot, b]
+                    roll[a] += rotation[m, a, b] * hist_roll[m, i, slot, b]
         # Particle material point at c = x_i - R_i n against the wall's rigid motion
         # v_wall(c) = v_origin + Ω × (c - origin) (conventions of dem.contact).
-        nx, ny, nz = normal[0], normal[1], normal[2]
-        ox, oy, oz = omega_wall[m, 0], omega_wall[m, 1], omega_wall[m, 2]
         rx = px - r * nx
         ry = py - r * ny
         rz = pz - r * nz
-        v_rel[0] = (velocity_mps[i, 0] - r * (w[i, 1] * nz - w[i, 2] * ny)
-                    - v_origin[m, 0] - (oy * rz - oz * ry))
-        v_rel[1] = (velocity_mps[i, 1] - r * (w[i, 2] * nx - w[i, 0] * nz)
-                    - v_origin[m, 1] - (oz * rx - ox * rz))
-        v_rel[2] = (velocity_mps[i, 2] - r * (w[i, 0] * ny - w[i, 1] * nx)
-                    - v_origin[m, 2] - (ox * ry - oy * rx))
-        w_rel[0] = w[i, 0] - ox
-        w_rel[1] = w[i, 1] - oy
-        w_rel[2] = w[i, 2] - oz
+        vrx = (velocity_mps[i, 0] - r * (wy * nz - wz * ny) - v_origin[m, 0]
+               - (oy * rz - oz * ry))
+        vry = (velocity_mps[i, 1] - r * (wz * nx - wx * nz) - v_origin[m, 1]
+               - (oz * rx - ox * rz))
+        vrz = (velocity_mps[i, 2] - r * (wx * ny - wy * nx) - v_origin[m, 2]
+               - (ox * ry - oy * rx))
         overlap = r - d
-        fx, fy, fz, mx, my, mz = contact_force(overlap, normal, v_rel, w_rel, r, mass_kg[i], r,
-                                               params, shear, roll, dt_s)
+        fx, fy, fz, mx, my, mz = contact_force(
+            overlap, (nx, ny, nz), (vrx, vry, vrz), (wx - ox, wy - oy, wz - oz), r, mass_kg[i],
+            r, pair_params[mat_i, mat_w], shear, roll, dt_s)
         fxi += fx
         fyi += fy
         fzi += fz
@@ -297,18 +329,21 @@ def _particle_mesh(i, m, position_m, velocity_mps, angular_velocity_radps, radiu
         n_kept += 1
         worst = max(worst, overlap / r)
         if slot < 0:
-            slot = _free_slot(hist_normal[m, i], claimed)
+            slot = _free_slot(hist_normal, m, i, claimed)
         if slot >= 0:  # else more than N_SLOTS distinct contacts: this one has no memory
             claimed[slot] = True
-            new_normal[slot, 0], new_normal[slot, 1], new_normal[slot, 2] = nbx, nby, nbz
+            new_normal[slot, 0] = nbx
+            new_normal[slot, 1] = nby
+            new_normal[slot, 2] = nbz
             for a in range(3):
-                new_shear[slot, a] = (rot[0, a] * shear[0] + rot[1, a] * shear[1]
-                                      + rot[2, a] * shear[2])
-                new_roll[slot, a] = (rot[0, a] * roll[0] + rot[1, a] * roll[1]
-                                     + rot[2, a] * roll[2])
+                new_shear[slot, a] = (rotation[m, 0, a] * shear[0] + rotation[m, 1, a] * shear[1]
+                                      + rotation[m, 2, a] * shear[2])
+                new_roll[slot, a] = (rotation[m, 0, a] * roll[0] + rotation[m, 1, a] * roll[1]
+                                     + rotation[m, 2, a] * roll[2])
     n_slots = 0
     for s in range(N_SLOTS):
-        n_slots += claimed[s]
+        if claimed[s]:
+            n_slots += 1
         for a in range(3):
             hist_normal[m, i, s, a] = new_normal[s, a] if claimed[s] else 0.0
             hist_shear[m, i, s, a] = new_shear[s, a] if claimed[s] else 0.0
@@ -324,23 +359,24 @@ def _particle_mesh(i, m, position_m, velocity_mps, angular_velocity_radps, radiu
     overlap_ratio[i] = worst
     # Reaction on the mesh, conserving angular momentum about its origin whatever contact point
     # the law used: τ_mesh = -((x_i - origin) × F_i + τ_i).
-    wrench[0] -= fxi
-    wrench[1] -= fyi
-    wrench[2] -= fzi
-    wrench[3] -= py * fzi - pz * fyi + txi
-    wrench[4] -= pz * fxi - px * fzi + tyi
-    wrench[5] -= px * fyi - py * fxi + tzi
+    partial[c, m, 0] -= fxi
+    partial[c, m, 1] -= fyi
+    partial[c, m, 2] -= fzi
+    partial[c, m, 3] -= py * fzi - pz * fyi + txi
+    partial[c, m, 4] -= pz * fxi - px * fzi + tyi
+    partial[c, m, 5] -= px * fyi - py * fxi + tzi
 
 
 @njit(cache=True)
-def _match_slot(slot_normal, claimed, nx, ny, nz):
+def _match_slot(hist_normal, m, i, claimed, nx, ny, nz):
     """Unclaimed slot whose stored normal is within MATCH_COSINE of (nx, ny, nz), or -1."""
     slot = -1
     best = MATCH_COSINE
     for s in range(N_SLOTS):
         if claimed[s]:
             continue
-        cos = slot_normal[s, 0] * nx + slot_normal[s, 1] * ny + slot_normal[s, 2] * nz
+        cos = (hist_normal[m, i, s, 0] * nx + hist_normal[m, i, s, 1] * ny
+               + hist_normal[m, i, s, 2] * nz)
         if cos > best:
             best = cos
             slot = s
@@ -348,21 +384,25 @@ def _match_slot(slot_normal, claimed, nx, ny, nz):
 
 
 @njit(cache=True)
-def _free_slot(slot_normal, claimed):
+def _free_slot(hist_normal, m, i, claimed):
     """First unclaimed slot that held no contact in the last step, or -1."""
     for s in range(N_SLOTS):
-        if not claimed[s] and slot_normal[s, 0] == 0.0 and slot_normal[s, 1] == 0.0 and (
-                slot_normal[s, 2] == 0.0):
+        if not claimed[s] and hist_normal[m, i, s, 0] == 0.0 and (
+                hist_normal[m, i, s, 1] == 0.0 and hist_normal[m, i, s, 2] == 0.0):
             return s
     return -1
 
 
 @njit(cache=True)
-def _clear_history(hist_count, hist_normal, hist_shear, hist_roll, m, i):
+def _clear_history(history, m, i):
+    """Forget all contacts of particle i with mesh m."""
+    hist_count, hist_normal, hist_shear, hist_roll = history
     hist_count[m, i] = 0
-    hist_normal[m, i, :, :] = 0.0
-    hist_shear[m, i, :, :] = 0.0
-    hist_roll[m, i, :, :] = 0.0
+    for s in range(N_SLOTS):
+        for a in range(3):
+            hist_normal[m, i, s, a] = 0.0
+            hist_shear[m, i, s, a] = 0.0
+            hist_roll[m, i, s, a] = 0.0
 
 
 class MeshWall:
@@ -374,7 +414,7 @@ class MeshWall:
         faces: int[F,3] vertex indices.
         material_id: row of the pair table for the mesh material.
         reach_m: largest particle radius that will touch the mesh (m); faces are binned for it.
-        cell_m: bin edge (m); default 2 * reach_m.
+        cell_m: bin edge (m); default reach_m.
     """
 
     def __init__(self, name: str, vertices_m: np.ndarray, faces: np.ndarray, material_id: int,
@@ -400,6 +440,9 @@ class MeshWall:
                            vertices[faces[:, 2]] - vertices[faces[:, 0]])
         length = np.linalg.norm(normals, axis=1)
         self.face_normals = normals / np.where(length > 0, length, 1.0)[:, None]
+        centroid = vertices[faces].mean(axis=1)
+        extent = np.linalg.norm(vertices[faces] - centroid[:, None, :], axis=2).max(axis=1)
+        self.face_spheres = np.column_stack([centroid, extent])
         self.center_b = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
         self.bound_radius_m = float(np.linalg.norm(vertices - self.center_b, axis=1).max())
         self.tolerance_m = ON_FACE_TOLERANCE * max(self.bound_radius_m, 1e-12)
@@ -431,7 +474,7 @@ class MeshWall:
     def bin(self, reach_m: float) -> None:
         """(Re)bin the faces for spheres of radius up to `reach_m` (m)."""
         self.reach_m = reach_m
-        cell = self.cell_request_m if self.cell_request_m else 2.0 * reach_m
+        cell = self.cell_request_m if self.cell_request_m else reach_m
         self.grid = mg.bin_faces(self.vertices_m, self.faces, reach_m, cell)
         self.max_bin = max(int(np.diff(self.grid[3]).max()), 1)
 
@@ -452,9 +495,10 @@ class MeshSet:
         max_radius_m: largest particle radius; walls binned for less are rebinned.
 
     Attributes (the kernels' tuples, updated in place):
-        geometry: (vertices[V,3], faces[F,3], normals[F,3], grid_origin[K,3], cell_m[K],
-            dims[K,3], cell_base[K+1], cell_start[C+K], cell_faces[L], center_b[K,3],
-            bound_radius[K], material[K], tol[K], max_bin), mesh frame, m.
+        geometry: (vertices[V,3], faces[F,3], normals[F,3], spheres[F,4], grid_origin[K,3],
+            cell_m[K], dims[K,3], cell_base[K+1], cell_start[C+K], cell_faces[L],
+            center_b[K,3], bound_radius[K], material[K], tol[K], max_bin), mesh frames, m;
+            faces, cells and vertex indices of all meshes concatenated.
         motion: (position_m[K,3], quaternion_wxyz[K,4], rotation[K,3,3],
             linear_velocity_mps[K,3], angular_velocity_radps[K,3]), world frame.
         history: (count[K,n], normal[K,n,S,3], shear_m[K,n,S,3], roll_Nm[K,n,S,3]).
@@ -478,6 +522,7 @@ class MeshSet:
             _stack([w.vertices_m for w in walls], (0, 3), np.float64),
             _stack([w.faces + v_base[j] for j, w in enumerate(walls)], (0, 3), np.int64),
             _stack([w.face_normals for w in walls], (0, 3), np.float64),
+            _stack([w.face_spheres for w in walls], (0, 4), np.float64),
             np.array([w.grid[0] for w in walls], dtype=np.float64).reshape(k, 3),
             np.array([w.grid[1] for w in walls], dtype=np.float64),
             np.array([w.grid[2] for w in walls], dtype=np.int64).reshape(k, 3),
@@ -567,18 +612,22 @@ class MeshSet:
             list over spheres of lists of (face, feature, closest_point_world_m[3], overlap_m).
         """
         k = self.index(name)
-        wall = self.walls[k]
         origin, rotation = self.motion[0][k], self.motion[2][k]
-        size = wall.max_bin
+        size = self.geometry[-1]
         scratch = (np.empty(size, np.int64), np.empty((size, 3)), np.empty(size),
                    np.empty(size, np.int64), np.empty(size, np.bool_))
+        vertices, faces, normals, spheres, grid_origin, cell_m, dims, cell_base, cell_start, \
+            cell_faces, _, _, _, tol, _ = self.geometry
+        first_face = sum(len(w.faces) for w in self.walls[:k])
         found = []
         for p, r in zip(np.atleast_2d(position_m), np.atleast_1d(radius_m)):
             pb = rotation.T @ (np.asarray(p, dtype=np.float64) - origin)
-            n = particle_contacts(pb, float(r), wall.vertices_m, wall.faces, wall.face_normals,
-                                  *wall.grid, wall.tolerance_m, *scratch)
+            cell = cell_index(pb[0], pb[1], pb[2], k, grid_origin, cell_m, dims, cell_base)
+            n = 0 if cell < 0 else particle_contacts(
+                pb[0], pb[1], pb[2], float(r), cell, tol[k], vertices, faces, normals, spheres,
+                cell_start, cell_faces, scratch)
             face, q, d2, feature, keep = scratch
-            found.append([(int(face[j]), int(feature[j]), rotation @ q[j] + origin,
+            found.append([(int(face[j]) - first_face, int(feature[j]), rotation @ q[j] + origin,
                            float(r) - math.sqrt(d2[j])) for j in range(n) if keep[j]])
         return found
 

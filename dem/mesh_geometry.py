@@ -34,50 +34,65 @@ def closest_point_on_triangle(px, py, pz, a, b, c):
         (qx, qy, qz, feature): the closest point (m) and its feature code (FACE, EDGE_*, VERTEX_*).
         A degenerate triangle (zero area) is handled: the result is then an edge or vertex point.
     """
-    abx, aby, abz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-    acx, acy, acz = c[0] - a[0], c[1] - a[1], c[2] - a[2]
-    apx, apy, apz = px - a[0], py - a[1], pz - a[2]
+    return _closest_point(px, py, pz, a[0], a[1], a[2], b[0], b[1], b[2], c[0], c[1], c[2])
+
+
+@njit(cache=True, inline="always")
+def closest_point_on_face(px, py, pz, vertices, faces, f):
+    """``closest_point_on_triangle`` for face f of a mesh (vertices [V,3], faces [F,3])."""
+    ia, ib, ic = faces[f, 0], faces[f, 1], faces[f, 2]
+    return _closest_point(px, py, pz, vertices[ia, 0], vertices[ia, 1], vertices[ia, 2],
+                          vertices[ib, 0], vertices[ib, 1], vertices[ib, 2],
+                          vertices[ic, 0], vertices[ic, 1], vertices[ic, 2])
+
+
+@njit(cache=True)
+def _closest_point(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
+    """Scalar core of ``closest_point_on_triangle`` (no arrays: nothing to reference-count)."""
+    abx, aby, abz = bx - ax, by - ay, bz - az
+    acx, acy, acz = cx - ax, cy - ay, cz - az
+    apx, apy, apz = px - ax, py - ay, pz - az
     d1 = abx * apx + aby * apy + abz * apz
     d2 = acx * apx + acy * apy + acz * apz
     if d1 <= 0.0 and d2 <= 0.0:
-        return a[0], a[1], a[2], VERTEX_A
-    bpx, bpy, bpz = px - b[0], py - b[1], pz - b[2]
+        return ax, ay, az, VERTEX_A
+    bpx, bpy, bpz = px - bx, py - by, pz - bz
     d3 = abx * bpx + aby * bpy + abz * bpz
     d4 = acx * bpx + acy * bpy + acz * bpz
     if d3 >= 0.0 and d4 <= d3:
-        return b[0], b[1], b[2], VERTEX_B
+        return bx, by, bz, VERTEX_B
     vc = d1 * d4 - d3 * d2
     if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
         t = d1 / (d1 - d3)
-        return a[0] + t * abx, a[1] + t * aby, a[2] + t * abz, EDGE_AB
-    cpx, cpy, cpz = px - c[0], py - c[1], pz - c[2]
+        return ax + t * abx, ay + t * aby, az + t * abz, EDGE_AB
+    cpx, cpy, cpz = px - cx, py - cy, pz - cz
     d5 = abx * cpx + aby * cpy + abz * cpz
     d6 = acx * cpx + acy * cpy + acz * cpz
     if d6 >= 0.0 and d5 <= d6:
-        return c[0], c[1], c[2], VERTEX_C
+        return cx, cy, cz, VERTEX_C
     vb = d5 * d2 - d1 * d6
     if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
         t = d2 / (d2 - d6)
-        return a[0] + t * acx, a[1] + t * acy, a[2] + t * acz, EDGE_CA
+        return ax + t * acx, ay + t * acy, az + t * acz, EDGE_CA
     va = d3 * d6 - d5 * d4
     if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
         t = (d4 - d3) / ((d4 - d3) + (d5 - d6))
         return (
-            b[0] + t * (c[0] - b[0]),
-            b[1] + t * (c[1] - b[1]),
-            b[2] + t * (c[2] - b[2]),
+            bx + t * (cx - bx),
+            by + t * (cy - by),
+            bz + t * (cz - bz),
             EDGE_BC,
         )
     denom = va + vb + vc
     if denom <= 0.0:  # degenerate (zero-area) triangle that slipped past the region tests
         t = max(0.0, min(1.0, d1 / max(abx * abx + aby * aby + abz * abz, 1e-300)))
-        return a[0] + t * abx, a[1] + t * aby, a[2] + t * abz, EDGE_AB
+        return ax + t * abx, ay + t * aby, az + t * abz, EDGE_AB
     v = vb / denom
     w = vc / denom
     return (
-        a[0] + abx * v + acx * w,
-        a[1] + aby * v + acy * w,
-        a[2] + abz * v + acz * w,
+        ax + abx * v + acx * w,
+        ay + aby * v + acy * w,
+        az + abz * v + acz * w,
         FACE,
     )
 
