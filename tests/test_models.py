@@ -226,8 +226,7 @@ def test_scoop_wrist_drives_the_scooping_arc():
 
 
 def test_lander_carrying_the_dual_rasp_arm_rests_on_its_footpads():
-    spec = model_builders.lander_with_arm_spec(legs=3, arm="dual_rasp_arm", slope_deg=(0.0, -10.0))
-    model = spec.compile()
+    model = model_builders.lander_with_arm_model(legs=3, arm="dual_rasp_arm", slope_deg=(0.0, -10.0))
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)
     step_for(model, data, 2.0)

@@ -668,6 +668,14 @@ def lander_with_arm_spec(*, legs: int = 3, arm: str = "dual_rasp_arm", gravity_m
     return spec
 
 
+def lander_with_arm_model(**params) -> mujoco.MjModel:
+    """Compiled :func:`lander_with_arm_spec` (same parameters)."""
+    spec = lander_with_arm_spec(**params)
+    with warnings.catch_warnings():
+        _quiet_attach()
+        return spec.compile()
+
+
 def lander_with_arm_scene_xml(legs: int = 3, arm: str = "dual_rasp_arm") -> str:
     """Flattened default lander-with-arm scene for models/lander<legs>/ (mesh paths relative)."""
     spec = lander_with_arm_spec(legs=legs, arm=arm)
