@@ -231,8 +231,9 @@ def dual_rasp_cutter(*, core_diameter_m: float = 0.007, n_teeth: int = 6,
         derived = (outer - core) / 2
         if tooth_length_m is not None and abs(tooth_length_m - derived) > 1e-12:
             raise InputError(f"{where}.outer_diameter_m",
-                             f"{outer} m disagrees with core {core} m + 2 x tooth {tooth_length_m} m;"
-                             " give only one of tooth_length_m / outer_diameter_m")
+                             f"{outer} m disagrees with core {core} m + 2 x tooth "
+                             f"{tooth_length_m} m; give only one of tooth_length_m / "
+                             "outer_diameter_m")
         if derived <= 0:
             raise InputError(f"{where}.outer_diameter_m",
                              f"must exceed core_diameter_m = {core} m, got {outer} m")
@@ -482,8 +483,9 @@ def collection_cup(*, retention: str = "none", length_m: float = 0.061, width_m:
     if retention not in RETENTION_KINDS:
         close = difflib.get_close_matches(str(retention), RETENTION_KINDS, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
+        allowed = ", ".join(RETENTION_KINDS)
         raise InputError(f"{where}.retention",
-                         f"{retention!r} is not allowed; allowed: {', '.join(RETENTION_KINDS)}{hint}")
+                         f"{retention!r} is not allowed; allowed: {allowed}{hint}")
     if 4 * t >= min(length, width, height):
         raise InputError(f"{where}.wall_thickness_m",
                          f"must be below a quarter of the smallest outer size, got {t} m")
@@ -498,7 +500,8 @@ def collection_cup(*, retention: str = "none", length_m: float = 0.061, width_m:
             raise InputError(f"{where}.grid_bottom_gap_m",
                              f"must leave room for the grid below the inlet, got {gap} m")
         if pitch <= 2 * t:
-            raise InputError(f"{where}.grid_pitch_m", f"must exceed 2 walls ({2 * t} m), got {pitch}")
+            raise InputError(f"{where}.grid_pitch_m",
+                             f"must exceed 2 walls ({2 * t} m), got {pitch}")
         parts += _grid(a_in, b_in, height, t, pitch, gap, h)
     return trimesh.util.concatenate(parts)
 
@@ -671,7 +674,7 @@ PARTS: dict[str, Callable[..., trimesh.Trimesh]] = {
 
 
 def build(part: str, params: dict | None = None, path: str = "geometry") -> trimesh.Trimesh:
-    """Build a named part from a parameter mapping (a scenario block); unknown names -> InputError."""
+    """Build a named part from a parameter mapping (a scenario block); bad names -> InputError."""
     if part not in PARTS:
         close = difflib.get_close_matches(str(part), PARTS, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""

@@ -147,7 +147,8 @@ def test_scoop_size_and_volume():
     [
         ("dual_rasp_cutter", {"n_teeth": 0}, "n_teeth"),
         ("dual_rasp_cutter", {"core_diameter_m": -1}, "core_diameter_m"),
-        ("dual_rasp_cutter", {"tooth_length_m": 0.003, "outer_diameter_m": 0.02}, "outer_diameter_m"),
+        ("dual_rasp_cutter", {"tooth_length_m": 0.003, "outer_diameter_m": 0.02},
+         "outer_diameter_m"),
         ("dual_rasp_cutter", {"n_teeth": 40}, "n_teeth"),
         ("ellipsoidal_guide", {"semi_major_axis_m": 0.01}, "semi_major_axis_m"),
         ("ellipsoidal_guide", {"polar_start_deg": 0}, "polar_start_deg"),

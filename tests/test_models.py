@@ -1,4 +1,4 @@
-"""MJCF models: every scene compiles and steps cleanly, names, layout, regenerated assets, physics."""
+"""MJCF models: scenes step cleanly, names, layout, regenerated assets, statics and mechanisms."""
 
 import math
 from pathlib import Path
@@ -92,9 +92,9 @@ def test_assets_have_the_geometry_vertices():
         mesh = trimesh.load(MODELS / relative, file_type="stl")
         fresh = model_builders.geometry.build(part, params)
         # STL stores float32: vertices agree to float32 rounding (relative 6e-8).
-        np.testing.assert_allclose(np.sort(mesh.vertices, axis=0),
-                                   np.sort(np.unique(fresh.vertices.astype(np.float32), axis=0),
-                                           axis=0), rtol=0, atol=1e-7 * np.abs(fresh.vertices).max())
+        expected = np.unique(fresh.vertices.astype(np.float32), axis=0)
+        np.testing.assert_allclose(np.sort(mesh.vertices, axis=0), np.sort(expected, axis=0),
+                                   rtol=0, atol=1e-7 * np.abs(fresh.vertices).max())
 
 
 @pytest.mark.parametrize("legs", [3, 4])
@@ -226,7 +226,8 @@ def test_scoop_wrist_drives_the_scooping_arc():
 
 
 def test_lander_carrying_the_dual_rasp_arm_rests_on_its_footpads():
-    model = model_builders.lander_with_arm_model(legs=3, arm="dual_rasp_arm", slope_deg=(0.0, -10.0))
+    model = model_builders.lander_with_arm_model(legs=3, arm="dual_rasp_arm",
+                                                 slope_deg=(0.0, -10.0))
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)
     step_for(model, data, 2.0)

@@ -1,4 +1,4 @@
-"""Parametric MJCF of the sample-chain models (landers, two-DOF arm with Dual-Rasp) and their assets.
+"""Parametric MJCF of the sample-chain models (landers, two-DOF Dual-Rasp arm) and their assets.
 
 The files under ``models/`` are written by ``models/build_assets.py`` from these functions with
 the dissertation's default values (one source of truth: meshes come from ``dem.geometry``, text
@@ -55,7 +55,7 @@ def _fmt(values) -> str:
 
 
 def gravity_lrf(gravity_mps2: float, slope_deg: tuple[float, float]) -> np.ndarray:
-    """Gravity in the terrain-fixed LRF for ground slope (δ_g, γ_g) (``twin.mistral.weight_N``)."""
+    """Gravity in the terrain-fixed LRF for the ground slope (δ_g, γ_g), as ``mistral.weight_N``."""
     return mistral.weight_N(1.0, gravity_mps2, slope_deg[0], slope_deg[1])
 
 
@@ -186,7 +186,8 @@ def lander_scene_xml(*, legs: int = 3, gravity_mps2: float = 0.113,
         raise InputError("lander.gravity_mps2", f"must be a positive number, got {gravity_mps2!r}")
     for k, value in enumerate(slope_deg):
         if not (isinstance(value, (int, float)) and abs(value) < 90):
-            raise InputError(f"lander.slope_deg.{k}", f"must be within (-90, 90) deg, got {value!r}")
+            raise InputError(f"lander.slope_deg.{k}",
+                             f"must be within (-90, 90) deg, got {value!r}")
     g = gravity_lrf(gravity_mps2, slope_deg)
     robot_file = robot_file or f"lander{legs}.xml"
     return f"""<mujoco model="lander{legs} scene">
