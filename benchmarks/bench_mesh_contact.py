@@ -40,7 +40,7 @@ def main() -> None:
     n = len(x)
     cutter = dual_rasp_cutter()
     walls = [MeshWall.from_trimesh(name, cutter, 1, reach_m=radius) for name in ("left", "right")]
-    meshes = MeshSet(walls, n, radius)
+    meshes = MeshSet(walls)
     omega = args.rpm * 2 * math.pi / 60
     # Axes along -z, 10 mm apart, plunged 8 mm into the block, counter-rotating, at 2 mm/s.
     flip = [0.0, 1.0, 0.0, 0.0]  # 180 degrees about x: cutter axis +z -> -z

@@ -406,7 +406,11 @@ def _clear_history(history, m, i):
 
 
 class MeshWall:
-    """A rigid triangle mesh in its own frame, its faces binned for contact detection.
+    """A rigid triangle mesh in its own frame, its faces binned, with its motion and contacts.
+
+    For one mesh driven from Python (``Simulation`` today) use the methods here: they run the
+    kernels on a one-mesh :class:`MeshSet` (``set``). To put several meshes in one kernel call
+    (or in a compiled step loop), build a :class:`MeshSet` of the walls instead.
 
     Args:
         name: wall name (``Simulation.set_mesh_motion`` / ``mesh_wrench``; error messages).
@@ -436,18 +440,19 @@ class MeshWall:
         self.vertices_m = vertices
         self.faces = faces
         self.material_id = int(material_id)
-        normals = np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]],
-                           vertices[faces[:, 2]] - vertices[faces[:, 0]])
+        corners = vertices[faces]
+        normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
         length = np.linalg.norm(normals, axis=1)
         self.face_normals = normals / np.where(length > 0, length, 1.0)[:, None]
-        centroid = vertices[faces].mean(axis=1)
-        extent = np.linalg.norm(vertices[faces] - centroid[:, None, :], axis=2).max(axis=1)
+        centroid = corners.mean(axis=1)
+        extent = np.linalg.norm(corners - centroid[:, None, :], axis=2).max(axis=1)
         self.face_spheres = np.column_stack([centroid, extent])
         self.center_b = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
         self.bound_radius_m = float(np.linalg.norm(vertices - self.center_b, axis=1).max())
         self.tolerance_m = ON_FACE_TOLERANCE * max(self.bound_radius_m, 1e-12)
         self.cell_request_m = cell_m
         self.bin(float(reach_m))
+        self.set = MeshSet([self])
 
     @classmethod
     def from_trimesh(cls, name: str, mesh: trimesh.Trimesh, material_id: int, reach_m: float,
@@ -478,6 +483,55 @@ class MeshWall:
         self.grid = mg.bin_faces(self.vertices_m, self.faces, reach_m, cell)
         self.max_bin = max(int(np.diff(self.grid[3]).max()), 1)
 
+    def set_motion(self, position_m, quaternion_wxyz, linear_velocity_mps,
+                   angular_velocity_radps) -> None:
+        """Pose and twist of the mesh frame (``MeshSet.set_motion``)."""
+        self.set.set_motion(self.name, position_m, quaternion_wxyz, linear_velocity_mps,
+                            angular_velocity_radps)
+
+    def advance_pose(self, dt_s: float) -> None:
+        """Move the frame for `dt_s` with its twist."""
+        self.set.advance(dt_s)
+
+    def add_forces(self, position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
+                   material_id, pair_params, dt_s, force_N, torque_Nm, max_radius_m=None,
+                   active=None, contact_count=None, overlap_ratio=None):
+        """Add this mesh's contacts to the particle accumulators (``MeshSet.add_forces``).
+
+        `active` (default: all), `contact_count` and `overlap_ratio` are optional here.
+
+        Returns:
+            (force_N[3], torque_Nm[3]) of the particles on the mesh in this evaluation, world
+            frame, torque about the mesh frame origin.
+        """
+        n = len(radius_m)
+        wrench = self.set.add_forces(
+            position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg, material_id,
+            np.ones(n, np.bool_) if active is None else active, pair_params, dt_s, force_N,
+            torque_Nm, np.zeros(n, np.int32) if contact_count is None else contact_count,
+            np.zeros(n) if overlap_ratio is None else overlap_ratio, max_radius_m)
+        return wrench[0, :3].copy(), wrench[0, 3:].copy()
+
+    def reset_wrench(self) -> None:
+        """Forget the wrench summed so far."""
+        self.set.reset_wrench()
+
+    def mean_wrench(self) -> tuple[np.ndarray, np.ndarray]:
+        """Wrench on the mesh averaged over the evaluations since ``reset_wrench``."""
+        return self.set.mean_wrench(self.name)
+
+    def contacts(self, position_m, radius_m) -> list:
+        """Distinct contacts of spheres with the mesh at its pose (``MeshSet.contacts``)."""
+        return self.set.contacts(self.name, position_m, radius_m)
+
+    def checkpoint(self) -> dict[str, np.ndarray]:
+        """Arrays for an exact resume (``MeshSet.checkpoint``)."""
+        return self.set.checkpoint()
+
+    def restore(self, data: dict[str, np.ndarray]) -> None:
+        """Inverse of ``checkpoint``."""
+        self.set.restore(data)
+
 
 def _stack(arrays: list[np.ndarray], empty_shape: tuple, dtype) -> np.ndarray:
     """Concatenate along axis 0 (an empty array of `empty_shape` when there are none)."""
@@ -487,12 +541,10 @@ def _stack(arrays: list[np.ndarray], empty_shape: tuple, dtype) -> np.ndarray:
 
 
 class MeshSet:
-    """All mesh walls of a simulation packed for the kernels, with motion, history and wrench.
+    """Mesh walls packed for the kernels, with their motion, contact history and wrench.
 
     Args:
-        walls: the walls, in the order of their index k.
-        n_particles: number of particles (history rows).
-        max_radius_m: largest particle radius; walls binned for less are rebinned.
+        walls: the walls, in the order of their index k (names must be unique).
 
     Attributes (the kernels' tuples, updated in place):
         geometry: (vertices[V,3], faces[F,3], normals[F,3], spheres[F,4], grid_origin[K,3],
@@ -501,20 +553,29 @@ class MeshSet:
             faces, cells and vertex indices of all meshes concatenated.
         motion: (position_m[K,3], quaternion_wxyz[K,4], rotation[K,3,3],
             linear_velocity_mps[K,3], angular_velocity_radps[K,3]), world frame.
-        history: (count[K,n], normal[K,n,S,3], shear_m[K,n,S,3], roll_Nm[K,n,S,3]).
+        history: (slots_in_use[K,n], normal[K,n,S,3], shear_m[K,n,S,3], roll_Nm[K,n,S,3]);
+            sized by ``ensure_particles``.
         wrench: (partial[chunks,K,6], sum[K,6], evaluations[1]).
     """
 
-    def __init__(self, walls: list[MeshWall], n_particles: int, max_radius_m: float):
+    def __init__(self, walls: list[MeshWall]):
         names = [w.name for w in walls]
         if len(set(names)) != len(names):
             raise InputError("walls", f"mesh names must be unique, got {names}")
         self.names = names
         self.walls = list(walls)
-        for wall in self.walls:
-            if wall.reach_m < max_radius_m:
-                wall.bin(max_radius_m)
+        self.pack()
         k = len(walls)
+        identity = np.tile([1.0, 0.0, 0.0, 0.0], (k, 1))
+        self.motion = (np.zeros((k, 3)), identity, np.tile(np.eye(3), (k, 1, 1)),
+                       np.zeros((k, 3)), np.zeros((k, 3)))
+        self.history = None
+        self.wrench = (np.zeros((0, k, 6)), np.zeros((k, 6)), np.zeros(1, np.int64))
+        self.ensure_particles(0)
+
+    def pack(self) -> None:
+        """(Re)build ``geometry`` from the walls (after a ``MeshWall.bin``)."""
+        walls, k = self.walls, len(self.walls)
         v_base = np.cumsum([0] + [len(w.vertices_m) for w in walls])
         f_base = np.cumsum([0] + [len(w.faces) for w in walls])
         l_base = np.cumsum([0] + [len(w.grid[4]) for w in walls])
@@ -535,15 +596,23 @@ class MeshSet:
             np.array([w.tolerance_m for w in walls], dtype=np.float64),
             max([w.max_bin for w in walls], default=1),
         )
-        identity = np.tile([1.0, 0.0, 0.0, 0.0], (k, 1))
-        self.motion = (np.zeros((k, 3)), identity, np.tile(np.eye(3), (k, 1, 1)),
-                       np.zeros((k, 3)), np.zeros((k, 3)))
-        self.history = (np.zeros((k, n_particles), np.int64),
-                        np.zeros((k, n_particles, N_SLOTS, 3)),
-                        np.zeros((k, n_particles, N_SLOTS, 3)),
-                        np.zeros((k, n_particles, N_SLOTS, 3)))
-        n_chunks = (n_particles + CHUNK - 1) // CHUNK
-        self.wrench = (np.zeros((n_chunks, k, 6)), np.zeros((k, 6)), np.zeros(1, np.int64))
+
+    def ensure_particles(self, n_particles: int, max_radius_m: float = 0.0) -> None:
+        """Size the history for `n_particles` (cleared if the size changes) and rebin walls
+        binned for less than `max_radius_m`."""
+        stale = [w for w in self.walls if w.reach_m < max_radius_m]
+        for wall in stale:
+            wall.bin(max_radius_m)
+        if stale:
+            self.pack()
+        k = len(self.walls)
+        if self.history is None or self.history[0].shape[1] != n_particles:
+            self.history = (np.zeros((k, n_particles), np.int64),
+                            np.zeros((k, n_particles, N_SLOTS, 3)),
+                            np.zeros((k, n_particles, N_SLOTS, 3)),
+                            np.zeros((k, n_particles, N_SLOTS, 3)))
+            n_chunks = (n_particles + CHUNK - 1) // CHUNK
+            self.wrench = (np.zeros((n_chunks, k, 6)),) + self.wrench[1:]
 
     def index(self, name: str) -> int:
         """Index k of the mesh called `name`; InputError listing the names if unknown."""
@@ -553,7 +622,7 @@ class MeshSet:
 
     def set_motion(self, name: str, position_m, quaternion_wxyz, linear_velocity_mps,
                    angular_velocity_radps) -> None:
-        """Pose (frame origin, quaternion w,x,y,z) and twist of a mesh, world frame.
+        """Pose (frame origin, quaternion w,x,y,z: MuJoCo order) and twist of a mesh, world frame.
 
         `linear_velocity_mps` is the velocity of the frame origin: a mesh point p moves with
         v_origin + ω × (p - origin). The mesh keeps this twist until the next call.
@@ -581,8 +650,13 @@ class MeshSet:
 
     def add_forces(self, position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
                    material_id, active, pair_params, dt_s, force_N, torque_Nm, contact_count,
-                   overlap_ratio) -> np.ndarray:
-        """``mesh_forces`` on these meshes; returns this evaluation's wrench float64[K, 6]."""
+                   overlap_ratio, max_radius_m=None) -> np.ndarray:
+        """``mesh_forces`` on these meshes; returns this evaluation's wrench float64[K, 6].
+
+        `max_radius_m`: largest particle radius if known (else computed, O(n)).
+        """
+        r_max = float(np.max(radius_m, initial=0.0)) if max_radius_m is None else max_radius_m
+        self.ensure_particles(len(radius_m), r_max)
         before = self.wrench[1].copy()
         mesh_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
                     material_id, active, pair_params, dt_s, self.geometry, self.motion,
@@ -639,7 +713,8 @@ class MeshSet:
         return {key: value.copy() for key, value in arrays.items()}
 
     def restore(self, data: dict[str, np.ndarray]) -> None:
-        """Inverse of ``checkpoint`` (copies into the existing arrays)."""
+        """Inverse of ``checkpoint`` (copies into the arrays, sized as in the checkpoint)."""
+        self.ensure_particles(data["mesh_history_0"].shape[1])
         groups = (("mesh_motion_", self.motion, 0), ("mesh_history_", self.history, 0),
                   ("mesh_wrench_", self.wrench, 1))
         for prefix, arrays, first in groups:

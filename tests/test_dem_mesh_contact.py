@@ -33,8 +33,7 @@ def _brute_force_closest(vertices, faces, points):
 
 def _contacts(wall, points, radius):
     """Distinct contacts of spheres of `radius` at `points` with `wall` (at the identity pose)."""
-    return MeshSet([wall], len(points), radius).contacts(wall.name, points,
-                                                         np.full(len(points), radius))
+    return MeshSet([wall]).contacts(wall.name, points, np.full(len(points), radius))
 
 
 def _single_contact_overlaps(wall, points, radius):

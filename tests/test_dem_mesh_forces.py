@@ -51,7 +51,7 @@ class _Spheres:
         self.r = np.full(n, RADIUS)
         self.m = np.full(n, MASS)
         self.mat = np.full(n, YSZ, dtype=np.int32)
-        self.meshes = MeshSet(walls, n, RADIUS)
+        self.meshes = MeshSet(walls)
 
     def contacts(self, k=0):
         """Number of history slots in use per particle with mesh k (its distinct contacts)."""
