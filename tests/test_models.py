@@ -237,3 +237,13 @@ def test_lander_carrying_the_dual_rasp_arm_rests_on_its_footpads():
     total = mujoco.mj_getTotalmass(model) * 0.113 * math.cos(math.radians(10))
     forces = model_builders.footpad_forces_N(model, data, 3)
     assert forces[:, 2].sum() == pytest.approx(total, rel=5e-3)
+
+
+@pytest.mark.parametrize("params, scene", [({"inclination_deg": 45.0}, "scene_45deg.xml"),
+                                           ({"retention": "grid"}, "scene_grid.xml")])
+def test_in_memory_builder_equals_the_committed_variant(params, scene):
+    built = model_builders.dual_rasp_model(**params)
+    committed = mujoco.MjModel.from_xml_path(str(MODELS / "dual_rasp_arm" / scene))
+    np.testing.assert_array_equal(built.body_pos, committed.body_pos)
+    np.testing.assert_array_equal(built.body_mass, committed.body_mass)
+    np.testing.assert_array_equal(built.opt.gravity, committed.opt.gravity)

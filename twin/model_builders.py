@@ -259,6 +259,21 @@ def footpad_forces_N(model: mujoco.MjModel, data: mujoco.MjData, legs: int) -> n
     return out
 
 
+def dual_rasp_model(*, inclination_deg: float = 30.0, retention: str = "none",
+                    gravity_mps2: float = 0.113) -> mujoco.MjModel:
+    """Compiled Dual-Rasp arm scene for any inclination and retention variant (in memory)."""
+    if not (isinstance(gravity_mps2, (int, float)) and gravity_mps2 > 0):
+        raise InputError("dual_rasp.gravity_mps2",
+                         f"must be a positive number, got {gravity_mps2!r}")
+    robot = dual_rasp_arm_xml(inclination_deg=inclination_deg, retention=retention)
+    files = {"robot.xml": robot.encode(),
+             "scene.xml": dual_rasp_scene_xml("robot.xml", gravity_mps2).encode()}
+    for relative, (part, params) in ASSETS.items():
+        if relative.startswith("dual_rasp_arm/"):
+            files[Path(relative).name] = stl_bytes(part, params)
+    return _load(files, "scene.xml")
+
+
 # --------------------------------------------------------------------------------------------
 # IBARM with the ultrasonic scoop (§3.3, §3.6)
 
