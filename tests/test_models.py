@@ -247,3 +247,36 @@ def test_in_memory_builder_equals_the_committed_variant(params, scene):
     np.testing.assert_array_equal(built.body_pos, committed.body_pos)
     np.testing.assert_array_equal(built.body_mass, committed.body_mass)
     np.testing.assert_array_equal(built.opt.gravity, committed.opt.gravity)
+
+
+@pytest.mark.parametrize("scene, part, mesh_site, geom", [
+    ("dual_rasp_arm/scene.xml", "dual_rasp_arm/assets/dual_rasp_cutter.stl",
+     "cutter_left_mesh_site", "cutter_left_visual"),
+    ("dual_rasp_arm/scene.xml", "dual_rasp_arm/assets/ellipsoidal_guide.stl",
+     "guide_mesh_site", "guide_visual"),
+    ("dual_rasp_arm/scene.xml", "dual_rasp_arm/assets/collection_cup_none.stl",
+     "cup_mesh_site", "cup_visual"),
+    ("dual_rasp_arm/scene.xml", "dual_rasp_arm/assets/cup_door.stl",
+     "door_mesh_site", "door_visual"),
+    ("ultrasonic_scoop/scene.xml", "ultrasonic_scoop/assets/curved_scoop.stl", "scoop_site", None),
+])
+def test_mesh_sites_carry_the_dem_mesh_frame(scene, part, mesh_site, geom):
+    # The DEM places the dem.geometry mesh at the site's pose: it must land where MuJoCo draws it
+    # (MuJoCo re-centres mesh geoms on their centre of mass, so the geom frame is not the mesh's).
+    import trimesh
+    from scipy.spatial import cKDTree
+
+    model, data = load(MODELS / scene)
+    mujoco.mj_forward(model, data)
+    if geom is None:  # the scoop's mesh frame is its body frame
+        geom, frame = "scoop_visual", data.body("scoop_link")
+    else:
+        frame = data.site(mesh_site)
+    local = trimesh.load(MODELS / part, file_type="stl").vertices
+    placed = frame.xpos + local @ frame.xmat.reshape(3, 3).T
+    g = data.geom(geom)
+    mesh_id = model.geom_dataid[g.id]
+    start, count = model.mesh_vertadr[mesh_id], model.mesh_vertnum[mesh_id]
+    drawn = g.xpos + model.mesh_vert[start:start + count] @ g.xmat.reshape(3, 3).T
+    distance, _ = cKDTree(drawn).query(placed)
+    assert distance.max() < 1e-6  # float32 STL and 6-digit poses in the files
