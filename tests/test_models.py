@@ -13,6 +13,7 @@ from twin import mistral, model_builders
 MODELS = Path(__file__).resolve().parent.parent / "models"
 SCENES = sorted(MODELS.glob("*/scene*.xml"))
 FOLDERS = sorted(p for p in MODELS.iterdir() if p.is_dir() and not p.name.startswith(("_", ".")))
+ROBOTS = sorted(p for f in FOLDERS for p in f.glob(f"{f.name}*.xml"))
 NAMED = {
     "body": mujoco.mjtObj.mjOBJ_BODY,
     "joint": mujoco.mjtObj.mjOBJ_JOINT,
@@ -67,6 +68,13 @@ def test_every_element_is_named(scene):
                    if not mujoco.mj_id2name(model, obj, i)]
         assert unnamed == [], f"unnamed {kind} ids {unnamed}"
     assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home") >= 0
+
+
+@pytest.mark.parametrize("robot", ROBOTS, ids=lambda p: p.name)
+def test_robot_file_compiles_and_steps_alone(robot):
+    model, data = load(robot)
+    step_for(model, data, 0.1)
+    assert warnings(data) == {}
 
 
 @pytest.mark.parametrize("folder", FOLDERS, ids=lambda p: p.name)
