@@ -168,3 +168,12 @@ def test_twin_run_records_the_body_tree(tmp_path):
     assert entities["world/arm_link/tool_link"]["frames"] == 50
     assert entities["world/arm_link/tool_link/tool_geom"]["static"]
     assert (out / "timeseries.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("kind, key", [("dem", "dem.pairs.restitution"),
+                                       ("sweep", "sweep.one_at_a_time.baseline"),
+                                       ("mistral", "lander.footpad_mu")])
+def test_schema_documents_every_key(kind, key, capsys):
+    assert cli.main(["schema", kind]) == 0
+    rows = {line.split()[0]: line for line in capsys.readouterr().out.splitlines()}
+    assert key in rows and len(rows[key].split()) > 2  # type and documentation follow the key

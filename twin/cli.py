@@ -11,6 +11,7 @@ import argparse
 import json
 import os
 import sys
+import typing
 from pathlib import Path
 
 from dem.errors import BlowUpError, InputError
@@ -38,6 +39,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="override a field by its dotted path (repeatable)")
 
     sub.add_parser("list", help="list the scenario library (name, kind, reference)")
+
+    p = sub.add_parser("schema", help="document every key of a scenario kind (type, unit, meaning)")
+    p.add_argument("kind", choices=scenarios.KINDS)
 
     p = sub.add_parser("run", help="run a scenario into its own run directory")
     p.add_argument("file", nargs="?", help="scenario YAML file or library name")
@@ -100,6 +104,23 @@ def cmd_list(args) -> int:
             print(f"{header.name:32s} {header.kind:8s} {header.reference}")
         except InputError as exc:
             print(f"{path.stem:32s} {'invalid':8s} {exc}")
+    return 0
+
+
+def cmd_schema(args) -> int:
+    from dem.schema import describe
+
+    if args.kind in scenarios.KIND_LOADERS:
+        loader = scenarios._import(scenarios.KIND_LOADERS[args.kind])
+        config_class = typing.get_type_hints(loader).get("return")
+        tables = {"": (config_class, True)}
+    else:
+        tables = {key: value for key, value in scenarios.block_classes(args.kind).items()}
+        tables = {"": (scenarios.Header, True), **tables}
+    for key, (cls, _) in tables.items():
+        for member in typing.get_args(cls) or (cls,):
+            for path, type_name, unit, doc in describe(member, f"{key}." if key else ""):
+                print(f"{path:48s} {type_name:28s} {unit:8s} {doc}")
     return 0
 
 
@@ -190,7 +211,7 @@ def cmd_bench(args) -> int:
     return 0
 
 
-COMMANDS = {"validate": cmd_validate, "list": cmd_list, "run": cmd_run, "mistral": cmd_mistral,
+COMMANDS = {"validate": cmd_validate, "list": cmd_list, "schema": cmd_schema, "run": cmd_run, "mistral": cmd_mistral,
             "sweep": cmd_sweep, "bench": cmd_bench}
 
 
