@@ -403,6 +403,12 @@ def dual_rasp_arm_xml(*, inclination_deg: float = 30.0, retention: str = "none")
     head_drop = -(mount_z - lowest)
     name = "dual_rasp_arm" + ("" if inclination_deg == 30 else f"_{inclination_deg:g}deg") + (
         "" if retention == "none" else f"_{retention}")
+    column = -head_drop - 0.1 - 0.025
+    motors = "\n".join(
+        f'              <geom name="cutter_{side}_motor_visual" class="visual" type="capsule" '
+        f'size="0.005" fromto="{_fmt(lay[f"cutter_{side}_base"])} '
+        f'{_fmt(lay[f"cutter_{side}_base"] - 0.022 * lay["cutter_axis"])}"/>'
+        for side in ("left", "right"))
     cutter = "\n".join(
         f"""          <body name="cutter_{side}_link" pos="{_fmt(lay[f'cutter_{side}_base'])}" zaxis="{_fmt(lay['cutter_axis'])}">
             <!-- {'+' if side == 'left' else '-'}speed throws the cuttings up through the gap -->
@@ -503,18 +509,23 @@ def dual_rasp_arm_xml(*, inclination_deg: float = 30.0, retention: str = "none")
           <!-- mount levelled for the home pitch, so the plunge axis is vertical when sampling -->
           <body name="rasp_mount_link" pos="{boom:g} 0 0" euler="0 {-pitch_home:g} 0">
             <inertial pos="0 0 -0.05" mass="0.5" diaginertia="0.001 0.001 0.001"/>
-            <geom name="rasp_mount_visual" class="visual" type="box" size="0.03 0.03 0.05" pos="0 0 -0.05"/>
+            <geom name="rasp_mount_visual" class="visual" type="box" size="0.03 0.03 0.05" pos="0.047 0 -0.05"/>
             <site name="rasp_ft_site" class="ft_sensor"/>
             <!-- at zero plunge the lowest tooth tips touch the terrain plane of scene.xml -->
             <body name="rasp_head_link" pos="0 0 {head_drop:.6g}">
               <joint name="plunge_joint" class="plunge"/>
               <!-- cutter motors and housing (mass assumed) -->
               <inertial pos="0 0 0.04" mass="1" diaginertia="0.002 0.002 0.002"/>
-              <geom name="rasp_housing_visual" class="visual" type="box" size="0.025 0.03 0.02" pos="0.01 0 0.045"/>
-              <geom name="rasp_column_visual" class="visual" type="cylinder" size="0.012 0.09" pos="0 0 0.155"/>
+              <!-- motors and column in front of the cutters, clear of the guide and the flow -->
+              <geom name="rasp_housing_visual" class="visual" type="box" size="0.015 0.02 0.015" pos="0.047 0 0.01"/>
+              <geom name="rasp_column_visual" class="visual" type="cylinder" size="0.01 {column / 2:.6g}" pos="0.047 0 {0.025 + column / 2:.6g}"/>
+{motors}
               <site name="rasp_focus_site" group="4"/>
 {cutter}
-              <!-- four-bar: crank A-B (driven), coupler B-C carrying the guide, rocker D-C -->
+              <!-- four-bar: crank A-B (driven), coupler B-C carrying the guide, rocker D-C;
+                   ground link A-D on a bracket from the column -->
+              <geom name="guide_ground_visual" class="bar" fromto="{_fmt(lay['crank_a'])} {_fmt(lay['rocker_d'])}"/>
+              <geom name="guide_bracket_visual" class="bar" fromto="0.047 0 {lay['crank_a'][2]:.6g} {_fmt(lay['crank_a'])}"/>
               <body name="guide_crank_link" pos="{_fmt(lay['crank_a'])}">
                 <joint name="guide_crank_joint" class="guide_crank"/>
                 <geom name="guide_crank_visual" class="bar" fromto="0 0 0 {_fmt(lay['crank_tip'])}"/>
@@ -638,7 +649,8 @@ def _child_spec(relative: str) -> tuple[mujoco.MjSpec, list[float], list[float]]
     its mesh directory made absolute and its home keyframe removed (returned as qpos, ctrl)."""
     path = MODELS_DIR / relative
     stem = path.stem
-    text = path.read_text()
+    # the generated arm comes from its template, so one generator run is self-consistent
+    text = dual_rasp_arm_xml() if stem == "dual_rasp_arm" else path.read_text()
     for cls in ("visual", "collision"):
         text = text.replace(f'class="{cls}"', f'class="{stem}_{cls}"')
     spec = mujoco.MjSpec.from_string(text)

@@ -90,15 +90,18 @@
           <!-- mount levelled for the home pitch, so the plunge axis is vertical when sampling -->
           <body name="rasp_mount_link" pos="2 0 0" euler="0 -0.553 0">
             <inertial pos="0 0 -0.05" mass="0.5" diaginertia="0.001 0.001 0.001"/>
-            <geom name="rasp_mount_visual" class="visual" type="box" size="0.03 0.03 0.05" pos="0 0 -0.05"/>
+            <geom name="rasp_mount_visual" class="visual" type="box" size="0.03 0.03 0.05" pos="0.047 0 -0.05"/>
             <site name="rasp_ft_site" class="ft_sensor"/>
             <!-- at zero plunge the lowest tooth tips touch the terrain plane of scene.xml -->
             <body name="rasp_head_link" pos="0 0 -0.262644">
               <joint name="plunge_joint" class="plunge"/>
               <!-- cutter motors and housing (mass assumed) -->
               <inertial pos="0 0 0.04" mass="1" diaginertia="0.002 0.002 0.002"/>
-              <geom name="rasp_housing_visual" class="visual" type="box" size="0.025 0.03 0.02" pos="0.01 0 0.045"/>
-              <geom name="rasp_column_visual" class="visual" type="cylinder" size="0.012 0.09" pos="0 0 0.155"/>
+              <!-- motors and column in front of the cutters, clear of the guide and the flow -->
+              <geom name="rasp_housing_visual" class="visual" type="box" size="0.015 0.02 0.015" pos="0.047 0 0.01"/>
+              <geom name="rasp_column_visual" class="visual" type="cylinder" size="0.01 0.0688221" pos="0.047 0 0.0938221"/>
+              <geom name="cutter_left_motor_visual" class="visual" type="capsule" size="0.005" fromto="0.0129904 0.0075 0.0075 0.0320429 0.0075 0.0185"/>
+              <geom name="cutter_right_motor_visual" class="visual" type="capsule" size="0.005" fromto="0.0129904 -0.0075 0.0075 0.0320429 -0.0075 0.0185"/>
               <site name="rasp_focus_site" group="4"/>
           <body name="cutter_left_link" pos="0.0129904 0.0075 0.0075" zaxis="-0.866025 0 -0.5">
             <!-- +speed throws the cuttings up through the gap -->
@@ -112,7 +115,10 @@
             <geom name="cutter_right_visual" class="cutter_mesh" mesh="dual_rasp_cutter"/>
             <site name="cutter_right_mesh_site" group="4"/>
           </body>
-              <!-- four-bar: crank A-B (driven), coupler B-C carrying the guide, rocker D-C -->
+              <!-- four-bar: crank A-B (driven), coupler B-C carrying the guide, rocker D-C;
+                   ground link A-D on a bracket from the column -->
+              <geom name="guide_ground_visual" class="bar" fromto="-0.04 0 0.17 -0.12 0 0.17"/>
+              <geom name="guide_bracket_visual" class="bar" fromto="0.047 0 0.17 -0.04 0 0.17"/>
               <body name="guide_crank_link" pos="-0.04 0 0.17">
                 <joint name="guide_crank_joint" class="guide_crank"/>
                 <geom name="guide_crank_visual" class="bar" fromto="0 0 0 0.0104189 0 -0.0590885"/>

@@ -140,13 +140,17 @@
               <geom name="boom_visual" class="dual_rasp_arm_visual" size="0.03 1" pos="1 0 0" quat="0.707107 0 -0.707107 0" type="capsule"/>
               <body name="rasp_mount_link" pos="2 0 0" quat="0.962017 0 -0.27299 0">
                 <inertial pos="0 0 -0.05" mass="0.5" diaginertia="0.001 0.001 0.001"/>
-                <geom name="rasp_mount_visual" class="dual_rasp_arm_visual" size="0.03 0.03 0.05" pos="0 0 -0.05" type="box"/>
+                <geom name="rasp_mount_visual" class="dual_rasp_arm_visual" size="0.03 0.03 0.05" pos="0.047 0 -0.05" type="box"/>
                 <site name="rasp_ft_site" class="ft_sensor"/>
                 <body name="rasp_head_link" pos="0 0 -0.262644">
                   <inertial pos="0 0 0.04" mass="1" diaginertia="0.002 0.002 0.002"/>
                   <joint name="plunge_joint" class="plunge"/>
-                  <geom name="rasp_housing_visual" class="dual_rasp_arm_visual" size="0.025 0.03 0.02" pos="0.01 0 0.045" type="box"/>
-                  <geom name="rasp_column_visual" class="dual_rasp_arm_visual" size="0.012 0.09" pos="0 0 0.155" type="cylinder"/>
+                  <geom name="rasp_housing_visual" class="dual_rasp_arm_visual" size="0.015 0.02 0.015" pos="0.047 0 0.01" type="box"/>
+                  <geom name="rasp_column_visual" class="dual_rasp_arm_visual" size="0.01 0.0688221" pos="0.047 0 0.0938221" type="cylinder"/>
+                  <geom name="cutter_left_motor_visual" class="dual_rasp_arm_visual" size="0.005 0.011" pos="0.0225166 0.0075 0.013" quat="0.499999 0 -0.866026 0" type="capsule"/>
+                  <geom name="cutter_right_motor_visual" class="dual_rasp_arm_visual" size="0.005 0.011" pos="0.0225166 -0.0075 0.013" quat="0.499999 0 -0.866026 0" type="capsule"/>
+                  <geom name="guide_ground_visual" class="bar" size="0.003 0.04" pos="-0.08 0 0.17" quat="0.707107 0 0.707107 0"/>
+                  <geom name="guide_bracket_visual" class="bar" size="0.003 0.0435" pos="0.0035 0 0.17" quat="0.707107 0 0.707107 0"/>
                   <site name="rasp_focus_site" group="4"/>
                   <body name="cutter_left_link" pos="0.0129904 0.0075 0.0075" quat="0.5 0 -0.866025 0">
                     <joint name="cutter_left_joint" class="cutter"/>
