@@ -188,8 +188,8 @@ def test_cutter_gap_and_inclination(stem, inclination):
     model, data = load(MODELS / "dual_rasp_arm" / f"scene{stem[len('dual_rasp_arm'):]}.xml")
     mujoco.mj_forward(model, data)
     axis = data.body("cutter_left_link").xmat.reshape(3, 3)[:, 2]
-    # 1e-4 deg: the files hold 6 significant digits
-    assert math.degrees(math.asin(-axis[2])) == pytest.approx(inclination, abs=1e-4)
+    # 1e-6 deg: the files hold 9 significant digits
+    assert math.degrees(math.asin(-axis[2])) == pytest.approx(inclination, abs=1e-6)
     # Tooth-tip circles (13 mm) 2 mm apart: axes 15 mm apart (tables 4.3, 4.30).
     between = data.body("cutter_left_link").xpos - data.body("cutter_right_link").xpos
     assert np.linalg.norm(between - (between @ axis) * axis) == pytest.approx(0.015, abs=1e-9)
@@ -287,4 +287,30 @@ def test_mesh_sites_carry_the_dem_mesh_frame(scene, part, mesh_site, geom):
     start, count = model.mesh_vertadr[mesh_id], model.mesh_vertnum[mesh_id]
     drawn = g.xpos + model.mesh_vert[start:start + count] @ g.xmat.reshape(3, 3).T
     distance, _ = cKDTree(drawn).query(placed)
-    assert distance.max() < 1e-6  # float32 STL and 6-digit poses in the files
+    assert distance.max() < 1e-6  # float32 STL vertices
+
+
+def test_tool_masses_come_from_the_geometry():
+    # One source of truth: MuJoCo's mass of each mesh body = Al 6061 density x mesh volume.
+    model = mujoco.MjModel.from_xml_path(str(MODELS / "dual_rasp_arm" / "scene.xml"))
+    for body, asset in (("cutter_left_link", "dual_rasp_arm/assets/dual_rasp_cutter.stl"),
+                        ("cup_link", "dual_rasp_arm/assets/collection_cup_none.stl"),
+                        ("door_link", "dual_rasp_arm/assets/cup_door.stl")):
+        part, params = model_builders.ASSETS[asset]
+        volume = model_builders.geometry.build(part, params).volume
+        # float32 vertices in the STL: relative 1e-5 on a volume
+        assert model.body(body).mass[0] == pytest.approx(2700 * volume, rel=1e-5)
+
+
+@pytest.mark.parametrize("legs", [3, 4])
+def test_footpads_sit_where_mistral_puts_them(legs):
+    params = dict(body_side_m=1.2, leg_projection_m=0.7, footpad_diameter_m=0.4)
+    model = model_builders.lander_model(legs=legs, **params)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    expected = mistral.footpad_positions_m(legs, params["body_side_m"], params["leg_projection_m"],
+                                           params["footpad_diameter_m"])
+    for n in range(legs):
+        centre = data.geom(f"footpad{n + 1}_geom").xpos
+        radius = model.geom(f"footpad{n + 1}_geom").size[0]
+        np.testing.assert_allclose(centre - [0, 0, radius], expected[n], atol=1e-6)

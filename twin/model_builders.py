@@ -47,7 +47,7 @@ def stl_bytes(part: str, params: dict) -> bytes:
 
 
 def _fmt(values) -> str:
-    return " ".join(f"{float(v):.6g}" for v in np.atleast_1d(values))
+    return " ".join(f"{float(v):.9g}" for v in np.atleast_1d(values))
 
 
 # --------------------------------------------------------------------------------------------

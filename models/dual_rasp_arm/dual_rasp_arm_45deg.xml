@@ -100,16 +100,16 @@
               <!-- motors and column in front of the cutters, clear of the guide and the flow -->
               <geom name="rasp_housing_visual" class="visual" type="box" size="0.015 0.02 0.015" pos="0.047 0 0.01"/>
               <geom name="rasp_column_visual" class="visual" type="cylinder" size="0.01 0.069859" pos="0.047 0 0.094859"/>
-              <geom name="cutter_left_motor_visual" class="visual" type="capsule" size="0.005" fromto="0.0106066 0.0075 0.0106066 0.026163 0.0075 0.026163"/>
-              <geom name="cutter_right_motor_visual" class="visual" type="capsule" size="0.005" fromto="0.0106066 -0.0075 0.0106066 0.026163 -0.0075 0.026163"/>
+              <geom name="cutter_left_motor_visual" class="visual" type="capsule" size="0.005" fromto="0.0106066017 0.0075 0.0106066017 0.0261629509 0.0075 0.0261629509"/>
+              <geom name="cutter_right_motor_visual" class="visual" type="capsule" size="0.005" fromto="0.0106066017 -0.0075 0.0106066017 0.0261629509 -0.0075 0.0261629509"/>
               <site name="rasp_focus_site" group="4"/>
-          <body name="cutter_left_link" pos="0.0106066 0.0075 0.0106066" zaxis="-0.707107 0 -0.707107">
+          <body name="cutter_left_link" pos="0.0106066017 0.0075 0.0106066017" zaxis="-0.707106781 0 -0.707106781">
             <!-- +speed throws the cuttings up through the gap -->
             <joint name="cutter_left_joint" class="cutter"/>
             <geom name="cutter_left_visual" class="cutter_mesh" mesh="dual_rasp_cutter"/>
             <site name="cutter_left_mesh_site" group="4"/>
           </body>
-          <body name="cutter_right_link" pos="0.0106066 -0.0075 0.0106066" zaxis="-0.707107 0 -0.707107">
+          <body name="cutter_right_link" pos="0.0106066017 -0.0075 0.0106066017" zaxis="-0.707106781 0 -0.707106781">
             <!-- -speed throws the cuttings up through the gap -->
             <joint name="cutter_right_joint" class="cutter"/>
             <geom name="cutter_right_visual" class="cutter_mesh" mesh="dual_rasp_cutter"/>
@@ -121,27 +121,27 @@
               <geom name="guide_bracket_visual" class="bar" fromto="0.047 0 0.17 -0.04 0 0.17"/>
               <body name="guide_crank_link" pos="-0.04 0 0.17">
                 <joint name="guide_crank_joint" class="guide_crank"/>
-                <geom name="guide_crank_visual" class="bar" fromto="0 0 0 0.0104189 0 -0.0590885"/>
-                <body name="guide_link" pos="0.0104189 0 -0.0590885">
+                <geom name="guide_crank_visual" class="bar" fromto="0 0 0 0.0104188907 0 -0.0590884652"/>
+                <body name="guide_link" pos="0.0104188907 0 -0.0590884652">
                   <joint name="guide_coupler_joint" class="four_bar_passive"/>
                   <geom name="guide_coupler_visual" class="bar" fromto="0 0 0 -0.08 0 0"/>
-                  <geom name="guide_visual" class="al6061" mesh="ellipsoidal_guide" pos="-0.0346936 0 -0.0569786"
-                    xyaxes="-0.766044 0 0.642788 0 -1 0" rgba="0.15 0.15 0.15 0.6"/>
-                  <site name="guide_mesh_site" pos="-0.0346936 0 -0.0569786"
-                    xyaxes="-0.766044 0 0.642788 0 -1 0" group="4"/>
+                  <geom name="guide_visual" class="al6061" mesh="ellipsoidal_guide" pos="-0.0346936259 0 -0.0569786282"
+                    xyaxes="-0.766044443 0 0.64278761 0 -1 0" rgba="0.15 0.15 0.15 0.6"/>
+                  <site name="guide_mesh_site" pos="-0.0346936259 0 -0.0569786282"
+                    xyaxes="-0.766044443 0 0.64278761 0 -1 0" group="4"/>
                   <site name="guide_coupler_site" pos="-0.08 0 0" group="4"/>
                 </body>
               </body>
               <body name="guide_rocker_link" pos="-0.12 0 0.17">
                 <joint name="guide_rocker_joint" class="four_bar_passive"/>
-                <geom name="guide_rocker_visual" class="bar" fromto="0 0 0 0.0104189 0 -0.0590885"/>
-                <site name="guide_rocker_site" pos="0.0104189 0 -0.0590885" group="4"/>
+                <geom name="guide_rocker_visual" class="bar" fromto="0 0 0 0.0104188907 0 -0.0590884652"/>
+                <site name="guide_rocker_site" pos="0.0104188907 0 -0.0590884652" group="4"/>
               </body>
-              <body name="cup_link" pos="-0.1325 0 0.0628809"
-                xyaxes="0 1 0 -0.766044 0 0.642788">
+              <body name="cup_link" pos="-0.132500331 0 0.0628809092"
+                xyaxes="0 1 0 -0.766044443 0 0.64278761">
                 <geom name="cup_visual" class="al6061" mesh="collection_cup" rgba="0.95 0.55 0.2 0.7"/>
                 <site name="cup_mesh_site" group="4"/>
-                <site name="cup_inlet_site" pos="0 0.0258892 0.037" group="4"/>
+                <site name="cup_inlet_site" pos="0 0.0258892041 0.037" group="4"/>
                 <body name="door_link" pos="0 0 0.037">
                   <joint name="door_joint" class="door"/>
                   <geom name="door_visual" class="al6061" mesh="cup_door" rgba="0.95 0.75 0.3 0.8"/>

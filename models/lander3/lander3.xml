@@ -40,28 +40,28 @@
     <body name="lander_link" childclass="lander3">
       <freejoint name="lander_joint"/>
       <!-- mass m, C_G (table 2.5), shifted so that body + footpads have their centre at C_G -->
-      <inertial pos="-8.9354e-19 -3.69612e-19 1.00573" mass="497" diaginertia="130.877 130.877 248.5"/>
+      <inertial pos="-8.93539658e-19 -3.6961171e-19 1.00573441" mass="497" diaginertia="130.876667 130.876667 248.5"/>
       <geom name="deck_visual" class="visual" type="mesh" mesh="lander3_deck" pos="0 0 0.8"/>
       <site name="lrf_site" group="4"/>
       <site name="cg_site" pos="0 0 1" group="4"/>
       <!-- arm base on the deck at (R_Ax, R_Ay) (§2.1.2) -->
       <site name="arm_base_site" pos="0 0 1.2"/>
-      <geom name="leg1_geom" class="leg" fromto="0.5 0.866025 0.8 0.75 1.29904 0.1"/>
-      <body name="footpad1_link" pos="0.75 1.29904 0.05">
+      <geom name="leg1_geom" class="leg" fromto="0.5 0.866025404 0.8 0.75 1.29903811 0.1"/>
+      <body name="footpad1_link" pos="0.75 1.29903811 0.05">
         <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
         <geom name="footpad1_visual" class="footpad_visual"/>
         <geom name="footpad1_geom" class="footpad"/>
         <site name="footpad1_site" class="footpad_zone"/>
       </body>
-      <geom name="leg2_geom" class="leg" fromto="0.5 -0.866025 0.8 0.75 -1.29904 0.1"/>
-      <body name="footpad2_link" pos="0.75 -1.29904 0.05">
+      <geom name="leg2_geom" class="leg" fromto="0.5 -0.866025404 0.8 0.75 -1.29903811 0.1"/>
+      <body name="footpad2_link" pos="0.75 -1.29903811 0.05">
         <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
         <geom name="footpad2_visual" class="footpad_visual"/>
         <geom name="footpad2_geom" class="footpad"/>
         <site name="footpad2_site" class="footpad_zone"/>
       </body>
-      <geom name="leg3_geom" class="leg" fromto="-1 1.22465e-16 0.8 -1.5 1.83697e-16 0.1"/>
-      <body name="footpad3_link" pos="-1.5 1.83697e-16 0.05">
+      <geom name="leg3_geom" class="leg" fromto="-1 1.2246468e-16 0.8 -1.5 1.8369702e-16 0.1"/>
+      <body name="footpad3_link" pos="-1.5 1.8369702e-16 0.05">
         <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
         <geom name="footpad3_visual" class="footpad_visual"/>
         <geom name="footpad3_geom" class="footpad"/>

@@ -101,8 +101,8 @@
       <inertial pos="0 0 1.00573" mass="497" diaginertia="130.877 130.877 248.5"/>
       <joint name="lander_joint" type="free"/>
       <geom name="deck_visual" class="visual" pos="0 0 0.8" quat="1 0 0 0" type="mesh" mesh="lander3_deck"/>
-      <geom name="leg1_geom" class="leg" size="0.04 0.430117" pos="0.625 1.08253 0.45" quat="0.952295 0.264293 -0.152589 0"/>
-      <geom name="leg2_geom" class="leg" size="0.04 0.430117" pos="0.625 -1.08253 0.45" quat="0.952295 -0.264293 -0.152589 0"/>
+      <geom name="leg1_geom" class="leg" size="0.04 0.430116" pos="0.625 1.08253 0.45" quat="0.952296 0.264291 -0.152589 0"/>
+      <geom name="leg2_geom" class="leg" size="0.04 0.430116" pos="0.625 -1.08253 0.45" quat="0.952296 -0.264291 -0.152589 0"/>
       <geom name="leg3_geom" class="leg" size="0.04 0.430116" pos="-1.25 0 0.45" quat="0.952296 0 0.305177 0"/>
       <site name="lrf_site" group="4"/>
       <site name="cg_site" pos="0 0 1" group="4"/>
@@ -147,8 +147,8 @@
                   <joint name="plunge_joint" class="plunge"/>
                   <geom name="rasp_housing_visual" class="dual_rasp_arm_visual" size="0.015 0.02 0.015" pos="0.047 0 0.01" type="box"/>
                   <geom name="rasp_column_visual" class="dual_rasp_arm_visual" size="0.01 0.0688221" pos="0.047 0 0.0938221" type="cylinder"/>
-                  <geom name="cutter_left_motor_visual" class="dual_rasp_arm_visual" size="0.005 0.011" pos="0.0225166 0.0075 0.013" quat="0.499999 0 -0.866026 0" type="capsule"/>
-                  <geom name="cutter_right_motor_visual" class="dual_rasp_arm_visual" size="0.005 0.011" pos="0.0225166 -0.0075 0.013" quat="0.499999 0 -0.866026 0" type="capsule"/>
+                  <geom name="cutter_left_motor_visual" class="dual_rasp_arm_visual" size="0.005 0.011" pos="0.0225167 0.0075 0.013" quat="0.5 0 -0.866025 0" type="capsule"/>
+                  <geom name="cutter_right_motor_visual" class="dual_rasp_arm_visual" size="0.005 0.011" pos="0.0225167 -0.0075 0.013" quat="0.5 0 -0.866025 0" type="capsule"/>
                   <geom name="guide_ground_visual" class="bar" size="0.003 0.04" pos="-0.08 0 0.17" quat="0.707107 0 0.707107 0"/>
                   <geom name="guide_bracket_visual" class="bar" size="0.003 0.0435" pos="0.0035 0 0.17" quat="0.707107 0 0.707107 0"/>
                   <site name="rasp_focus_site" group="4"/>
@@ -164,7 +164,7 @@
                   </body>
                   <body name="guide_crank_link" pos="-0.04 0 0.17">
                     <joint name="guide_crank_joint" class="guide_crank"/>
-                    <geom name="guide_crank_visual" class="bar" size="0.003 0.03" pos="0.00520945 0 -0.0295443" quat="0.996195 0 -0.0871558 0" mass="0.02"/>
+                    <geom name="guide_crank_visual" class="bar" size="0.003 0.03" pos="0.00520945 0 -0.0295442" quat="0.996195 0 -0.0871557 0" mass="0.02"/>
                     <body name="guide_link" pos="0.0104189 0 -0.0590885">
                       <joint name="guide_coupler_joint" class="four_bar_passive"/>
                       <geom name="guide_coupler_visual" class="bar" size="0.003 0.04" pos="-0.04 0 0" quat="0.707107 0 0.707107 0" mass="0.02"/>
@@ -175,7 +175,7 @@
                   </body>
                   <body name="guide_rocker_link" pos="-0.12 0 0.17">
                     <joint name="guide_rocker_joint" class="four_bar_passive"/>
-                    <geom name="guide_rocker_visual" class="bar" size="0.003 0.03" pos="0.00520945 0 -0.0295443" quat="0.996195 0 -0.0871558 0" mass="0.02"/>
+                    <geom name="guide_rocker_visual" class="bar" size="0.003 0.03" pos="0.00520945 0 -0.0295442" quat="0.996195 0 -0.0871557 0" mass="0.02"/>
                     <site name="guide_rocker_site" pos="0.0104189 0 -0.0590885" group="4"/>
                   </body>
                   <body name="cup_link" pos="-0.1325 0 0.0628809" quat="0.664463 0.241845 0.241845 0.664463">

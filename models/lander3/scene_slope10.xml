@@ -4,7 +4,7 @@
 
   <!-- Terrain-fixed frame: the ground slope (delta_g, gamma_g) = (0, -10)
        deg tilts gravity, |g| = 0.113 m/s^2 (table 2.5), as twin.mistral.weight_N. -->
-  <option gravity="-0.0196222 0 -0.111283"/>
+  <option gravity="-0.0196222441 0 -0.111283276"/>
 
   <statistic center="0 0 0.8" extent="4"/>
 

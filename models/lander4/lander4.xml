@@ -40,35 +40,35 @@
     <body name="lander_link" childclass="lander4">
       <freejoint name="lander_joint"/>
       <!-- mass m, C_G (table 2.5), shifted so that body + footpads have their centre at C_G -->
-      <inertial pos="-4.47671e-19 0 1.00766" mass="496" diaginertia="32.8083 32.8083 52.39"/>
+      <inertial pos="-4.47670574e-19 0 1.00766129" mass="496" diaginertia="32.8083333 32.8083333 52.39"/>
       <geom name="deck_visual" class="visual" type="mesh" mesh="lander4_deck" pos="0 0 0.8"/>
       <site name="lrf_site" group="4"/>
       <site name="cg_site" pos="0 0 1" group="4"/>
       <!-- arm base on the deck at (R_Ax, R_Ay) (§2.1.2) -->
       <site name="arm_base_site" pos="0 0 1.2"/>
-      <geom name="leg1_geom" class="leg" fromto="0.325 0.325 0.8 0.678553 0.678553 0.1"/>
-      <body name="footpad1_link" pos="0.678553 0.678553 0.05">
+      <geom name="leg1_geom" class="leg" fromto="0.325 0.325 0.8 0.678553391 0.678553391 0.1"/>
+      <body name="footpad1_link" pos="0.678553391 0.678553391 0.05">
         <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
         <geom name="footpad1_visual" class="footpad_visual"/>
         <geom name="footpad1_geom" class="footpad"/>
         <site name="footpad1_site" class="footpad_zone"/>
       </body>
-      <geom name="leg2_geom" class="leg" fromto="0.325 -0.325 0.8 0.678553 -0.678553 0.1"/>
-      <body name="footpad2_link" pos="0.678553 -0.678553 0.05">
+      <geom name="leg2_geom" class="leg" fromto="0.325 -0.325 0.8 0.678553391 -0.678553391 0.1"/>
+      <body name="footpad2_link" pos="0.678553391 -0.678553391 0.05">
         <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
         <geom name="footpad2_visual" class="footpad_visual"/>
         <geom name="footpad2_geom" class="footpad"/>
         <site name="footpad2_site" class="footpad_zone"/>
       </body>
-      <geom name="leg3_geom" class="leg" fromto="-0.325 -0.325 0.8 -0.678553 -0.678553 0.1"/>
-      <body name="footpad3_link" pos="-0.678553 -0.678553 0.05">
+      <geom name="leg3_geom" class="leg" fromto="-0.325 -0.325 0.8 -0.678553391 -0.678553391 0.1"/>
+      <body name="footpad3_link" pos="-0.678553391 -0.678553391 0.05">
         <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
         <geom name="footpad3_visual" class="footpad_visual"/>
         <geom name="footpad3_geom" class="footpad"/>
         <site name="footpad3_site" class="footpad_zone"/>
       </body>
-      <geom name="leg4_geom" class="leg" fromto="-0.325 0.325 0.8 -0.678553 0.678553 0.1"/>
-      <body name="footpad4_link" pos="-0.678553 0.678553 0.05">
+      <geom name="leg4_geom" class="leg" fromto="-0.325 0.325 0.8 -0.678553391 0.678553391 0.1"/>
+      <body name="footpad4_link" pos="-0.678553391 0.678553391 0.05">
         <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
         <geom name="footpad4_visual" class="footpad_visual"/>
         <geom name="footpad4_geom" class="footpad"/>

@@ -101,10 +101,10 @@
       <inertial pos="0 0 1.00766" mass="496" diaginertia="32.8083 32.8083 52.39"/>
       <joint name="lander_joint" type="free"/>
       <geom name="deck_visual" class="visual" pos="0 0 0.8" quat="1 0 0 0" type="mesh" mesh="lander4_deck"/>
-      <geom name="leg1_geom" class="leg" size="0.04 0.430116" pos="0.501776 0.501776 0.45" quat="0.952296 0.215793 -0.215793 0"/>
-      <geom name="leg2_geom" class="leg" size="0.04 0.430116" pos="0.501776 -0.501776 0.45" quat="0.952296 -0.215793 -0.215793 0"/>
-      <geom name="leg3_geom" class="leg" size="0.04 0.430116" pos="-0.501776 -0.501776 0.45" quat="0.952296 -0.215793 0.215793 0"/>
-      <geom name="leg4_geom" class="leg" size="0.04 0.430116" pos="-0.501776 0.501776 0.45" quat="0.952296 0.215793 0.215793 0"/>
+      <geom name="leg1_geom" class="leg" size="0.04 0.430116" pos="0.501777 0.501777 0.45" quat="0.952296 0.215793 -0.215793 0"/>
+      <geom name="leg2_geom" class="leg" size="0.04 0.430116" pos="0.501777 -0.501777 0.45" quat="0.952296 -0.215793 -0.215793 0"/>
+      <geom name="leg3_geom" class="leg" size="0.04 0.430116" pos="-0.501777 -0.501777 0.45" quat="0.952296 -0.215793 0.215793 0"/>
+      <geom name="leg4_geom" class="leg" size="0.04 0.430116" pos="-0.501777 0.501777 0.45" quat="0.952296 0.215793 0.215793 0"/>
       <site name="lrf_site" group="4"/>
       <site name="cg_site" pos="0 0 1" group="4"/>
       <site name="arm_base_site" pos="0 0 1.2"/>
@@ -154,8 +154,8 @@
                   <joint name="plunge_joint" class="plunge"/>
                   <geom name="rasp_housing_visual" class="dual_rasp_arm_visual" size="0.015 0.02 0.015" pos="0.047 0 0.01" type="box"/>
                   <geom name="rasp_column_visual" class="dual_rasp_arm_visual" size="0.01 0.0688221" pos="0.047 0 0.0938221" type="cylinder"/>
-                  <geom name="cutter_left_motor_visual" class="dual_rasp_arm_visual" size="0.005 0.011" pos="0.0225166 0.0075 0.013" quat="0.499999 0 -0.866026 0" type="capsule"/>
-                  <geom name="cutter_right_motor_visual" class="dual_rasp_arm_visual" size="0.005 0.011" pos="0.0225166 -0.0075 0.013" quat="0.499999 0 -0.866026 0" type="capsule"/>
+                  <geom name="cutter_left_motor_visual" class="dual_rasp_arm_visual" size="0.005 0.011" pos="0.0225167 0.0075 0.013" quat="0.5 0 -0.866025 0" type="capsule"/>
+                  <geom name="cutter_right_motor_visual" class="dual_rasp_arm_visual" size="0.005 0.011" pos="0.0225167 -0.0075 0.013" quat="0.5 0 -0.866025 0" type="capsule"/>
                   <geom name="guide_ground_visual" class="bar" size="0.003 0.04" pos="-0.08 0 0.17" quat="0.707107 0 0.707107 0"/>
                   <geom name="guide_bracket_visual" class="bar" size="0.003 0.0435" pos="0.0035 0 0.17" quat="0.707107 0 0.707107 0"/>
                   <site name="rasp_focus_site" group="4"/>
@@ -171,7 +171,7 @@
                   </body>
                   <body name="guide_crank_link" pos="-0.04 0 0.17">
                     <joint name="guide_crank_joint" class="guide_crank"/>
-                    <geom name="guide_crank_visual" class="bar" size="0.003 0.03" pos="0.00520945 0 -0.0295443" quat="0.996195 0 -0.0871558 0" mass="0.02"/>
+                    <geom name="guide_crank_visual" class="bar" size="0.003 0.03" pos="0.00520945 0 -0.0295442" quat="0.996195 0 -0.0871557 0" mass="0.02"/>
                     <body name="guide_link" pos="0.0104189 0 -0.0590885">
                       <joint name="guide_coupler_joint" class="four_bar_passive"/>
                       <geom name="guide_coupler_visual" class="bar" size="0.003 0.04" pos="-0.04 0 0" quat="0.707107 0 0.707107 0" mass="0.02"/>
@@ -182,7 +182,7 @@
                   </body>
                   <body name="guide_rocker_link" pos="-0.12 0 0.17">
                     <joint name="guide_rocker_joint" class="four_bar_passive"/>
-                    <geom name="guide_rocker_visual" class="bar" size="0.003 0.03" pos="0.00520945 0 -0.0295443" quat="0.996195 0 -0.0871558 0" mass="0.02"/>
+                    <geom name="guide_rocker_visual" class="bar" size="0.003 0.03" pos="0.00520945 0 -0.0295442" quat="0.996195 0 -0.0871557 0" mass="0.02"/>
                     <site name="guide_rocker_site" pos="0.0104189 0 -0.0590885" group="4"/>
                   </body>
                   <body name="cup_link" pos="-0.1325 0 0.0628809" quat="0.664463 0.241845 0.241845 0.664463">
