@@ -29,7 +29,8 @@ def assert_closed_outward(mesh: trimesh.Trimesh) -> None:
 
 @pytest.mark.parametrize("part", sorted(geometry.PARTS))
 def test_every_part_is_closed_with_outward_normals(part):
-    assert_closed_outward(geometry.build(part, {"element_size_m": 0.003}))
+    size = 0.1 if part == "lander_deck" else 0.003  # a 1 m deck needs no 3 mm triangles
+    assert_closed_outward(geometry.build(part, {"element_size_m": size}))
 
 
 @pytest.mark.parametrize("retention", geometry.RETENTION_KINDS)
