@@ -314,3 +314,14 @@ def test_footpads_sit_where_mistral_puts_them(legs):
         centre = data.geom(f"footpad{n + 1}_geom").xpos
         radius = model.geom(f"footpad{n + 1}_geom").size[0]
         np.testing.assert_allclose(centre - [0, 0, radius], expected[n], atol=1e-6)
+
+
+def test_wrist_sensor_carries_the_tool():
+    model, data = load(MODELS / "ultrasonic_scoop" / "scene.xml")
+    step_for(model, data, 1.0)
+    # At rest the wrist sensor holds up its own link and the tool: the subtree weight.
+    subtree = model.body_subtreemass[model.body("wrist_ft_link").id]
+    tool = model.body_subtreemass[model.body("scoop_mount_link").id]
+    assert tool > 0.5  # the scoop tool hangs below the sensor
+    force = data.sensor("wrist_ft_force").data
+    assert np.linalg.norm(force) == pytest.approx(subtree * 9.81, rel=1e-4)
