@@ -18,6 +18,7 @@ from __future__ import annotations
 import difflib
 import inspect
 import math
+import numbers
 from typing import Callable
 
 import numpy as np
@@ -29,8 +30,10 @@ RETENTION_KINDS = ("none", "labyrinth1", "labyrinth2", "labyrinth3", "grid")
 
 
 def _positive(where: str, name: str, value: float) -> float:
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not value > 0:
-        raise InputError(f"{where}.{name}", f"must be a positive number (SI units), got {value!r}")
+    if (not isinstance(value, numbers.Real) or isinstance(value, bool) or not value > 0
+            or not math.isfinite(value)):
+        raise InputError(f"{where}.{name}",
+                         f"must be a positive finite number (SI units), got {value!r}")
     return float(value)
 
 
@@ -222,7 +225,7 @@ def dual_rasp_cutter(*, core_diameter_m: float = 0.007, n_teeth: int = 6,
     thick = _positive(where, "tooth_thickness_m", tooth_thickness_m)
     length = _positive(where, "length_m", length_m)
     h = _positive(where, "element_size_m", element_size_m)
-    if not isinstance(n_teeth, int) or isinstance(n_teeth, bool) or n_teeth < 1:
+    if not isinstance(n_teeth, numbers.Integral) or isinstance(n_teeth, bool) or n_teeth < 1:
         raise InputError(f"{where}.n_teeth", f"must be an integer >= 1, got {n_teeth!r}")
     if tooth_length_m is None and outer_diameter_m is None:
         tooth_length_m = 0.003
@@ -650,7 +653,7 @@ def lander_deck(*, n_sides: int = 6, circumradius_m: float = 1.0, thickness_m: f
     vertices at the footpad angles of ``twin.mistral.footpad_positions_m``).
     """
     where = "lander_deck"
-    if not isinstance(n_sides, int) or isinstance(n_sides, bool) or n_sides < 3:
+    if not isinstance(n_sides, numbers.Integral) or isinstance(n_sides, bool) or n_sides < 3:
         raise InputError(f"{where}.n_sides", f"must be an integer >= 3, got {n_sides!r}")
     radius = _positive(where, "circumradius_m", circumradius_m)
     thickness = _positive(where, "thickness_m", thickness_m)

@@ -156,6 +156,8 @@ def test_scoop_size_and_volume():
         ("collection_cup", {"retention": "labyrinth"}, "retention"),
         ("collection_cup", {"retention": "grid", "grid_bottom_gap_m": 0.05}, "grid_bottom_gap_m"),
         ("curved_scoop", {"element_size_m": 0}, "element_size_m"),
+        ("curved_scoop", {"length_m": float("inf")}, "length_m"),
+        ("cup_door", {"width_m": float("nan")}, "width_m"),
         ("cup_door", {"thikness_m": 0.001}, "thikness_m"),
     ],
 )
