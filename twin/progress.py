@@ -22,6 +22,8 @@ class Progress:
         start_time_s: Simulated time already done (a resumed run), s.
     """
 
+    REFRESH_S = 0.5
+
     def __init__(
         self,
         duration_s: float,
@@ -43,17 +45,27 @@ class Progress:
                 unit="s(sim)",
                 file=sys.stderr,
                 dynamic_ncols=True,
-                bar_format="{desc} {percentage:3.0f}%|{bar}| {n:.4g}/{total:.4g} s {postfix}",
+                bar_format="{desc} {percentage:3.0f}%|{bar}| {n:.4g}/{total:.4g} s{postfix}",
             )
 
     def __call__(self, time_s: float, step_count: int, n_particles: int) -> None:
         self.update(time_s, step_count, n_particles)
 
     def update(self, time_s: float, step_count: int, n_particles: int) -> None:
-        """Report the loop's state: simulated time (s), steps done so far, particle count."""
+        """Report the loop's state: simulated time (s), steps done so far, particle count.
+
+        The rate is measured over at least `REFRESH_S` of wall time, and the bar is redrawn at
+        that pace (a loop may report every few steps without slowing down).
+        """
         now = time.perf_counter()
         then, last_step = self._last
-        if last_step is not None and now > then and step_count > last_step:
+        finished = time_s >= self.duration_s
+        if last_step is None:
+            self._last = (now, step_count)
+            return
+        if now - then < self.REFRESH_S and not finished:
+            return
+        if step_count > last_step:
             self.rate_particle_steps_per_s = n_particles * (step_count - last_step) / (now - then)
         self._last = (now, step_count)
         if self._bar is None:

@@ -50,8 +50,14 @@ def run_dem(scenario: Scenario, out_dir: Path, seed: int, progress: Progress,
         run_dem_scenario = _import("dem.output:run_dem_scenario")
     except LookupError as exc:
         raise NotAvailable("dem", str(exc.args[0])) from None
+    explicit = scenario.blocks["dem"].particles.explicit
+    n_particles = len(explicit) if explicit else 0  # a bed's count is known once it is built
+
+    def steps_done(done: int, total: int) -> None:  # dem.output reports (steps done, total)
+        progress(progress.duration_s * done / max(total, 1), done, n_particles)
+
     available = {"raw_scenario": scenario.raw, "out_dir": out_dir, "seed": seed,
-                 "progress": progress, "checkpointer": checkpointer}  # given if it takes them
+                 "progress": steps_done, "checkpointer": checkpointer}  # given if it takes them
     results = run_dem_scenario(**_accepted(run_dem_scenario, available)) or {}
     test = scenario.blocks.get("experiment")
     if test is not None:
