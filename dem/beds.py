@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from dem.errors import InputError
 from dem.schema import block, dump, spec
 
 PACKING_TABLE_4_5 = 187_500 * math.pi / 6 * 1e-9 / (0.075 * 0.075 * 0.030)
@@ -159,27 +160,19 @@ def _insert(lo, hi, diameter, candidates, out, placed, grid):
     return placed
 
 
-def bed_height_m(position_m: np.ndarray, radius_m: np.ndarray, box_m, cell_m: float) -> float:
-    """Bed surface height above the floor: mean over footprint cells of the highest sphere top.
+def bed_height_m(position_m: np.ndarray, box_m) -> float:
+    """Bed height above the floor from the centroid: ``2 mean(z - zmin)``.
 
-    The footprint is cut into square cells of side ``cell_m`` (about 3 diameters: small enough to
-    follow the surface, large enough that every cell holds a top sphere); the top of each cell
-    is ``max(z + R) - zmin`` and the height is their mean.
+    For a bed of uniform packing and height h the centres are spread evenly over the height,
+    so their mean sits at h/2; unlike the highest sphere it ignores a few rattlers on the top.
     """
-    xmin, xmax, ymin, ymax, zmin = box_m
-    nx = max(1, int((xmax - xmin) / cell_m))
-    ny = max(1, int((ymax - ymin) / cell_m))
-    ix = np.clip(((position_m[:, 0] - xmin) / (xmax - xmin) * nx).astype(int), 0, nx - 1)
-    iy = np.clip(((position_m[:, 1] - ymin) / (ymax - ymin) * ny).astype(int), 0, ny - 1)
-    top = np.full(nx * ny, -np.inf)
-    np.maximum.at(top, ix * ny + iy, position_m[:, 2] + radius_m)
-    return float(np.mean(top[np.isfinite(top)]) - zmin)
+    return float(2.0 * np.mean(position_m[:, 2] - box_m[4]))
 
 
-def packing_fraction(position_m: np.ndarray, radius_m: np.ndarray, box_m, cell_m: float) -> float:
+def packing_fraction(position_m: np.ndarray, radius_m: np.ndarray, box_m) -> float:
     """Solid fraction of the bed: total sphere volume over footprint × :func:`bed_height_m`."""
     xmin, xmax, ymin, ymax, _ = box_m
-    height = bed_height_m(position_m, radius_m, box_m, cell_m)
+    height = bed_height_m(position_m, box_m)
     return float(4.0 / 3.0 * math.pi * np.sum(radius_m**3) / ((xmax - xmin) * (ymax - ymin) * height))
 
 
@@ -193,63 +186,76 @@ def box_walls(box_m, material: str) -> list[dict]:
             for p, n in planes]
 
 
-def cache_key(config: BedConfig, dem_block: dict) -> str:
+def cache_key(config: BedConfig, physics: dict) -> str:
     """sha256 of the bed parameters and the physics that settles it."""
-    text = json.dumps({"bed": dump(config), "dem": dem_block}, sort_keys=True, default=str)
+    text = json.dumps({"bed": dump(config), "physics": physics}, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
 def settle_block(config: BedConfig, position_m: np.ndarray, particles_file: str,
-                 materials: dict | None = None, pairs: list | None = None,
-                 gravity_mps2=(0.0, 0.0, -9.81)) -> dict:
+                 physics: dict) -> dict:
     """The ``dem:`` block that lets the poured column `position_m` (saved to `particles_file`)
-    settle in its box; materials and pairs default to table 4.16."""
+    settle in its box, with the ``gravity_mps2``, ``restitution_mode``, ``materials`` and
+    ``pairs`` of `physics`."""
     radius = np.full(len(position_m), config.radius_m)
     np.savez(particles_file, position_m=position_m, radius_m=radius,
              material=np.full(len(position_m), config.material))
-    return {
-        "gravity_mps2": list(gravity_mps2),
-        "restitution_mode": "exact",
-        "materials": materials or TABLE_4_16_MATERIALS,
-        "pairs": pairs or TABLE_4_16_PAIRS,
-        "particles": {"file": str(particles_file)},
-        "walls": box_walls(config.box_m, config.wall_material),
-    }
+    return {**physics, "particles": {"file": str(particles_file)},
+            "walls": box_walls(config.box_m, config.wall_material)}
 
 
-def kinetic_energy_J(state) -> float:
-    """Translational plus rotational kinetic energy of all particles, J."""
-    return float(0.5 * np.sum(state.mass_kg * np.sum(state.velocity_mps**2, axis=1))
-                 + 0.5 * np.sum(state.inertia_kgm2 * np.sum(state.angular_velocity_radps**2,
-                                                            axis=1)))
+def settling_physics(dem=None) -> dict:
+    """Gravity, restitution mode, materials and pairs for settling: those of `dem` (a
+    ``DemConfig`` or a plain ``dem:`` mapping) or, if None, table 4.16."""
+    if dem is None:
+        return {"gravity_mps2": [0.0, 0.0, -9.81], "restitution_mode": "exact",
+                "materials": TABLE_4_16_MATERIALS, "pairs": TABLE_4_16_PAIRS}
+    raw = dem if isinstance(dem, dict) else dump(dem)
+    physics = {k: raw[k] for k in ("materials", "pairs") if k in raw}
+    physics["gravity_mps2"] = list(raw.get("gravity_mps2", (0.0, 0.0, -9.81)))
+    physics["restitution_mode"] = raw.get("restitution_mode", "exact")
+    return physics
+
+
+def translational_energy_J(state) -> float:
+    """Translational kinetic energy of all particles, J (what LIGGGHTS's ``ke`` reports)."""
+    return float(0.5 * np.sum(state.mass_kg * np.sum(state.velocity_mps**2, axis=1)))
 
 
 def settle(sim, config: BedConfig, check_every_s: float = 0.005) -> float:
-    """Step `sim` until the rms speed (from the kinetic energy) is below ``settle_speed_mps``
-    after at least the free-fall time of the column; returns the simulated time, s."""
+    """Step `sim` until the rms speed (from the translational kinetic energy) is below
+    ``settle_speed_mps``, after at least the free-fall time of the column, or until
+    ``max_settle_s``; returns the simulated time, s."""
     state = sim.state
     column_m = float(np.max(state.position_m[:, 2]) - config.box_m[4])
     fall_s = math.sqrt(2.0 * column_m / 9.81)
-    threshold_J = 0.5 * float(np.sum(state.mass_kg)) * config.settle_speed_mps**2
+    threshold_J = settle_energy_J(config, float(np.sum(state.mass_kg)))
     chunk = max(1, round(check_every_s / sim.dt_s))
     while sim.time_s < config.max_settle_s:
         sim.step(chunk)
-        if sim.time_s >= fall_s and kinetic_energy_J(sim.state) < threshold_J:
+        if sim.time_s >= fall_s and translational_energy_J(sim.state) < threshold_J:
             break
     return sim.time_s
 
 
-def make_bed(config: BedConfig | None = None, materials: dict | None = None,
-             pairs: list | None = None, cache_dir: Path | str | None = DEFAULT_CACHE_DIR,
-             seed: int | None = None) -> dict[str, np.ndarray]:
+def settle_energy_J(config: BedConfig, total_mass_kg: float) -> float:
+    """Kinetic energy below which the bed counts as settled: ``½ M v_settle²``, J."""
+    return 0.5 * total_mass_kg * config.settle_speed_mps**2
+
+
+def make_bed(config: BedConfig | None = None, dem=None, seed: int | None = None,
+             cache_dir: Path | str | None = DEFAULT_CACHE_DIR, path: str = "dem.particles.bed"
+             ) -> dict[str, np.ndarray]:
     """A settled bed: pour, settle with the core solver, cache (see the module docstring).
 
     Args:
         config: bed parameters (default: table 4.5, 187,500 spheres of 1 mm).
-        materials, pairs: ``dem.materials`` / ``dem.pairs`` entries for the settling run, which
-            must define ``config.material`` and ``config.wall_material`` (default: table 4.16).
-        cache_dir: where settled beds are kept (None: no cache).
+        dem: the scenario's ``DemConfig`` (or plain ``dem:`` mapping) whose gravity, restitution
+            mode, materials and pairs settle the bed; they must define ``config.material`` and
+            ``config.wall_material``. None: table 4.16 with Al 6061-T6 walls.
         seed: overrides ``config.seed``.
+        cache_dir: where settled beds are kept (None: no cache).
+        path: key path of the bed block, for error messages.
 
     Returns:
         ``{"position_m": [N, 3], "radius_m": [N], "material": [N] names, "box_m": [5],
@@ -262,17 +268,22 @@ def make_bed(config: BedConfig | None = None, materials: dict | None = None,
 
     config = config or BedConfig()
     if seed is not None:
-        config = dataclasses.replace(config, seed=seed)
-    key = cache_key(config, {"materials": materials or TABLE_4_16_MATERIALS,
-                             "pairs": pairs or TABLE_4_16_PAIRS})
-    cached = Path(cache_dir) / f"{key}.npz" if cache_dir is not None else None
-    if cached is not None and cached.is_file():
-        with np.load(cached) as data:
-            return {k: data[k] for k in data.files}
+        config = dataclasses.replace(config, seed=int(seed))
+    physics = settling_physics(dem)
+    for key in ("material", "wall_material"):
+        name = getattr(config, key)
+        if name not in physics.get("materials", {}):
+            raise InputError(f"{path}.{key}", f"unknown material {name!r}; defined: "
+                             f"{', '.join(physics.get('materials', {}))}")
+    cached = None
+    if cache_dir is not None:
+        cached = Path(cache_dir) / f"{cache_key(config, physics)}.npz"
+        if cached.is_file():
+            with np.load(cached) as data:
+                return {k: data[k] for k in data.files}
     with tempfile.TemporaryDirectory() as tmp:
-        block_ = settle_block(config, pour(config), str(Path(tmp) / "column.npz"), materials,
-                              pairs)
-        sim = Simulation.from_dict(block_, seed=config.seed)
+        raw = settle_block(config, pour(config), str(Path(tmp) / "column.npz"), physics)
+        sim = Simulation.from_dict(raw, seed=config.seed, path=f"{path}(settling)")
     settle_time_s = settle(sim, config)
     bed = {
         "position_m": sim.state.position_m.copy(),
@@ -283,7 +294,7 @@ def make_bed(config: BedConfig | None = None, materials: dict | None = None,
     }
     if cached is not None:
         cached.parent.mkdir(parents=True, exist_ok=True)
-        partial = cached.with_suffix(".tmp.npz")
+        partial = cached.with_name(cached.stem + ".partial.npz")
         np.savez(partial, **bed)
         partial.replace(cached)
     return bed

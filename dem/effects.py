@@ -218,3 +218,70 @@ class EffectsConfig:
 
     gas_drag: GasDragConfig = spec("gas drag and buoyancy", default=GasDragConfig())
     cohesion: CohesionConfig = spec("JKR cohesion", default=CohesionConfig())
+
+
+class GasDrag:
+    """Force term (``Simulation.add_force_term``): drag and buoyancy of a uniform gas.
+
+    The gas state is held as plain attributes (``pressure_Pa``, ``temperature_K``, ``gas``,
+    ``velocity_mps``, ``buoyancy``) read at every evaluation, so a diagnosis may change them
+    between steps.
+    """
+
+    def __init__(self, config: GasDragConfig):
+        self.gas = config.gas
+        self.pressure_Pa = config.pressure_Pa
+        self.temperature_K = config.temperature_K
+        self.velocity_mps = np.array(config.velocity_mps, dtype=np.float64)
+        self.buoyancy = config.buoyancy
+        self.gravity_mps2 = np.zeros(3)
+
+    def bind(self, sim) -> None:
+        """Take gravity (for the buoyancy) and the active-particle mask from the simulation."""
+        self.gravity_mps2 = np.asarray(sim.config.gravity_mps2, dtype=np.float64)
+        self._sim = sim
+
+    def add_forces(self, state, force_N: np.ndarray, torque_Nm: np.ndarray) -> None:
+        """Add drag (and buoyancy) to ``force_N``; the torque is untouched (no spin drag)."""
+        density = gas_density_kgm3(self.pressure_Pa, self.temperature_K, self.gas)
+        buoyancy = -density * self.gravity_mps2 if self.buoyancy else np.zeros(3)
+        add_gas_drag(state.velocity_mps, state.radius_m, self.velocity_mps, density,
+                     gas_viscosity_Pas(self.temperature_K, self.gas),
+                     mean_free_path_m(self.pressure_Pa, self.temperature_K, self.gas),
+                     buoyancy, self._sim.active, force_N)
+
+
+class Cohesion:
+    """Force term (``Simulation.add_force_term``): simplified-JKR adhesion between particles.
+
+    ``work_of_adhesion_Jm2`` is a plain attribute read at every evaluation. Particle–wall
+    adhesion is not modelled (the wall contacts live in the core's kernels).
+    """
+
+    def __init__(self, config: CohesionConfig):
+        self.work_of_adhesion_Jm2 = config.work_of_adhesion_Jm2
+
+    def bind(self, sim) -> None:
+        """Use the simulation's neighbour list, pair table and active mask."""
+        from dem.materials import PAIR_YOUNGS
+
+        self._sim = sim
+        self._e_eff = np.ascontiguousarray(sim.tables.pair_params[:, :, PAIR_YOUNGS])
+
+    def add_forces(self, state, force_N: np.ndarray, torque_Nm: np.ndarray) -> None:
+        """Add the adhesive pull of every particle–particle contact to ``force_N``."""
+        nl = self._sim.neighbours
+        add_cohesion(state.position_m, state.radius_m, state.material_id, self._sim.active,
+                     nl.neighbours, nl.count, self._e_eff, self.work_of_adhesion_Jm2, force_N)
+
+
+def attach(sim, config: EffectsConfig) -> list:
+    """Add the enabled terms of `config` to `sim`; returns them (empty when all are off)."""
+    terms = []
+    if config.gas_drag.enabled:
+        terms.append(GasDrag(config.gas_drag))
+    if config.cohesion.enabled:
+        terms.append(Cohesion(config.cohesion))
+    for term in terms:
+        sim.add_force_term(term)
+    return terms

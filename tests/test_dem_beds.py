@@ -43,8 +43,8 @@ def test_height_and_packing_of_a_simple_cubic_lattice():
             + 0.5) * d
     radius = np.full(len(grid), d / 2)
     box = [0.0, 10 * d, 0.0, 10 * d, 0.0]
-    assert beds.bed_height_m(grid, radius, box, 3 * d) == pytest.approx(10 * d)
-    assert beds.packing_fraction(grid, radius, box, 3 * d) == pytest.approx(math.pi / 6)
+    assert beds.bed_height_m(grid, box) == pytest.approx(10 * d)
+    assert beds.packing_fraction(grid, radius, box) == pytest.approx(math.pi / 6)
 
 
 def test_bad_bed_input_names_the_key():
@@ -52,3 +52,59 @@ def test_bad_bed_input_names_the_key():
         load(beds.BedConfig, {"insert_packing": 0.5}, "bed")
     with pytest.raises(InputError, match="bed.radius_m"):
         load(beds.BedConfig, {"radius_m": 0}, "bed")
+
+
+@pytest.fixture
+def one_thread():
+    # A few hundred spheres: one thread avoids numba's thread synchronisation, which dominates
+    # (100x) on this shared, oversubscribed 2-core machine.
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    yield
+    numba.set_num_threads(before)
+
+
+SETTLE = {"length_m": 0.008, "width_m": 0.008, "height_m": 0.006}  # 427 spheres
+
+
+def test_make_bed_is_seeded_and_cached(tmp_path, one_thread, monkeypatch):
+    config = load(beds.BedConfig, SETTLE)
+    first = beds.make_bed(config, cache_dir=tmp_path)
+    assert len(list(tmp_path.glob("*.npz"))) == 1
+    again = beds.make_bed(config, cache_dir=tmp_path / "elsewhere")  # settles afresh
+    for key in ("position_m", "radius_m", "box_m"):
+        assert np.array_equal(first[key], again[key])
+
+    def no_settling(*args, **kwargs):
+        raise AssertionError("a cache hit must not settle")
+
+    monkeypatch.setattr(beds, "settle", no_settling)
+    hit = beds.make_bed(config, cache_dir=tmp_path)
+    for key in ("position_m", "radius_m", "material", "box_m"):
+        assert np.array_equal(first[key], hit[key])
+    with pytest.raises(AssertionError, match="cache hit"):  # another seed is another bed
+        beds.make_bed(config, cache_dir=tmp_path, seed=1)
+
+
+def test_settled_bed_height_and_packing_are_plausible(one_thread):
+    # 1,600 spheres in a 12 mm (12 d) square box. Frictional monodisperse spheres poured under
+    # gravity pack between random loose and random close packing, 0.55-0.64 (Onoda & Liniger
+    # 1990, Scott 1960): that must hold in the core of the bed, 2 d away from the walls, the
+    # floor and the surface. The whole bed is looser because of the ordered, looser layer at
+    # each wall (about -0.05 for a 12 d box), so overall 0.50-0.62.
+    config = load(beds.BedConfig, {"length_m": 0.012, "width_m": 0.012, "height_m": 0.010})
+    bed = beds.make_bed(config, cache_dir=None)
+    position, radius, box = bed["position_m"], bed["radius_m"], bed["box_m"]
+    height = beds.bed_height_m(position, box)
+    packing = beds.packing_fraction(position, radius, box)
+    assert 0.50 < packing < 0.62
+    assert position[:, 2].max() < 1.3 * height  # no particle left up in the air
+    margin = 4 * config.radius_m
+    core = ((np.abs(position[:, 0]) < 0.006 - margin) & (np.abs(position[:, 1]) < 0.006 - margin)
+            & (position[:, 2] > margin) & (position[:, 2] < height - margin))
+    core_volume = (0.012 - 2 * margin) ** 2 * (height - 2 * margin)
+    core_packing = core.sum() * 4 / 3 * math.pi * config.radius_m**3 / core_volume
+    assert 0.55 < core_packing < 0.64
+    assert float(bed["settle_time_s"]) < config.max_settle_s  # it did come to rest
