@@ -103,3 +103,104 @@ def test_effects_block_is_off_by_default_and_checks_input():
         load(effects.EffectsConfig, {"gas_drag": {"gas": "xenon"}}, "dem.effects")
     with pytest.raises(InputError, match="dem.effects.cohesion.work_of_adhesion_Jm2"):
         load(effects.EffectsConfig, {"cohesion": {"work_of_adhesion_Jm2": -1}}, "dem.effects")
+
+
+@pytest.fixture
+def one_thread():
+    # One or two spheres: numba's thread synchronisation would dominate on this shared machine.
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    yield
+    numba.set_num_threads(before)
+
+
+def _sim(particles, gravity, youngs_Pa=1.0e8, effects_block=None):
+    from dem.simulation import Simulation
+
+    sim = Simulation.from_dict({
+        "gravity_mps2": gravity,
+        "materials": {"grain": {"youngs_modulus_Pa": youngs_Pa, "poisson_ratio": 0.35,
+                                "density_kgm3": 3000.0}},
+        "pairs": [{"materials": ["grain", "grain"], "restitution": 0.5, "static_friction": 0.5,
+                   "rolling_friction": 0.005}],
+        "particles": {"explicit": particles},
+    })
+    terms = effects.attach(sim, load(effects.EffectsConfig, effects_block or {}))
+    return sim, terms
+
+
+def test_falling_grain_in_the_solver_reaches_the_drag_terminal_velocity(one_thread):
+    # A 50 µm, 3000 kg/m³ grain falling from rest in air (Re ≈ 0.7): after 10 relaxation times
+    # its speed is the root of weight = drag + buoyancy to 1e-4 (e^-10 of the gap is left, and
+    # explicit integration at dt/τ ~ 1e-3 adds ~1e-4). A soft material (E = 10 kPa) allows a
+    # long time step: there are no contacts, so only the Rayleigh-step check sees E.
+    radius = 25e-6
+    grain = {"material": "grain", "radius_m": radius, "position_m": [0.0, 0.0, 0.0]}
+    sim, terms = _sim([grain], [0, 0, -G], 1.0e4, {"gas_drag": {"enabled": True}})
+    assert len(terms) == 1
+    v_stokes = 2 * 3000 * G * radius**2 / (9 * effects.gas_viscosity_Pas(293.15))
+    tau = v_stokes / G
+    sim.step(int(10 * tau / sim.dt_s))
+    v_terminal = brentq(lambda v: _net_vertical_force(v, radius, 3000.0, "air", 101325.0)[0],
+                        1e-6, 10 * v_stokes, xtol=1e-12)
+    assert -sim.state.velocity_mps[0, 2] == pytest.approx(v_terminal, rel=1e-3)
+    assert v_terminal < 0.95 * v_stokes  # the Schiller–Naumann correction is visible
+    # In vacuum the same grain falls freely: v = g t exactly (velocity Verlet, constant force).
+    sim, terms = _sim([grain], [0, 0, -G], 1.0e4,
+                      {"gas_drag": {"enabled": True, "pressure_Pa": 0.0}})
+    sim.step(1000)
+    assert -sim.state.velocity_mps[0, 2] == pytest.approx(G * sim.time_s, rel=1e-9)
+
+
+class _Pull:
+    """Test term: pulls particle 0 along -x and particle 1 along +x with a force ramped to F."""
+
+    def __init__(self, force_N, ramp_s):
+        self.force_N, self.ramp_s = force_N, ramp_s
+
+    def bind(self, sim):
+        self.sim = sim
+
+    def add_forces(self, state, force_N, torque_Nm):
+        f = self.force_N * min(self.sim.time_s / self.ramp_s, 1.0)
+        force_N[0, 0] -= f
+        force_N[1, 0] += f
+
+
+@pytest.mark.parametrize("fraction, stays", [(0.9, True), (1.1, False)])
+def test_cohesive_pair_resists_up_to_the_jkr_pull_off_force(fraction, stays, one_thread):
+    # Two 1 mm grains (R* = 0.25 mm) with W = 0.05 J/m²: JKR pull-off 1.5 π W R* = 5.9e-5 N,
+    # four times their weight. Pulled apart quasi-statically (ramp over 50 contact periods),
+    # they hold at 90 % of it and separate at 110 %.
+    work = 0.05
+    e_eff = 1.0e8 / (2 * (1 - 0.35**2))
+    r_eff = 0.25e-3
+    delta_eq = (0.75 * math.sqrt(8 * math.pi * work / e_eff)) ** (4 / 3) * r_eff ** (1 / 3)
+    gap = 1e-3 - delta_eq  # start at the zero-force overlap of Hertz + adhesion
+    grains = [{"material": "grain", "radius_m": 5e-4, "position_m": [0.0, 0.0, 0.0]},
+              {"material": "grain", "radius_m": 5e-4, "position_m": [gap, 0.0, 0.0]}]
+    sim, _ = _sim(grains, [0, 0, 0],
+                  effects_block={"cohesion": {"enabled": True, "work_of_adhesion_Jm2": work}})
+    pull_off = effects.jkr_pull_off_force_N(r_eff, work)
+    sim.add_force_term(_Pull(fraction * pull_off, 0.004))
+    sim.step(int(0.006 / sim.dt_s))
+    distance = sim.state.position_m[1, 0] - sim.state.position_m[0, 0]
+    assert (distance < 1e-3) == stays
+
+
+def test_cohesive_pair_rests_at_the_jkr_equilibrium_overlap(one_thread):
+    # Without external load, Hertz repulsion 4/3 E* √R* δ^1.5 balances the adhesion
+    # √(8π W E* (R* δ)^1.5) at δ = (3/4 √(8π W/E*))^(4/3) R*^(1/3): two grains touching at
+    # zero overlap are drawn in and settle there (damping e = 0.5) to 1 %.
+    work = 0.05
+    e_eff = 1.0e8 / (2 * (1 - 0.35**2))
+    delta_eq = (0.75 * math.sqrt(8 * math.pi * work / e_eff)) ** (4 / 3) * (0.25e-3) ** (1 / 3)
+    grains = [{"material": "grain", "radius_m": 5e-4, "position_m": [0.0, 0.0, 0.0]},
+              {"material": "grain", "radius_m": 5e-4, "position_m": [1e-3 - 1e-9, 0.0, 0.0]}]
+    sim, _ = _sim(grains, [0, 0, 0],
+                  effects_block={"cohesion": {"enabled": True, "work_of_adhesion_Jm2": work}})
+    sim.step(int(0.004 / sim.dt_s))
+    overlap = 1e-3 - (sim.state.position_m[1, 0] - sim.state.position_m[0, 0])
+    assert overlap == pytest.approx(delta_eq, rel=0.01)
