@@ -31,6 +31,7 @@ import hashlib
 import json
 import math
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 from numba import njit
@@ -244,8 +245,8 @@ def settle_energy_J(config: BedConfig, total_mass_kg: float) -> float:
 
 
 def make_bed(config: BedConfig | None = None, dem=None, seed: int | None = None,
-             cache_dir: Path | str | None = DEFAULT_CACHE_DIR, path: str = "dem.particles.bed"
-             ) -> dict[str, np.ndarray]:
+             cache_dir: Path | str | None | Literal["default"] = "default",
+             path: str = "dem.particles.bed") -> dict[str, np.ndarray]:
     """A settled bed: pour, settle with the core solver, cache (see the module docstring).
 
     Args:
@@ -254,7 +255,8 @@ def make_bed(config: BedConfig | None = None, dem=None, seed: int | None = None,
             mode, materials and pairs settle the bed; they must define ``config.material`` and
             ``config.wall_material``. None: table 4.16 with Al 6061-T6 walls.
         seed: overrides ``config.seed``.
-        cache_dir: where settled beds are kept (None: no cache).
+        cache_dir: where settled beds are kept (None: no cache; "default":
+            :data:`DEFAULT_CACHE_DIR`, read at call time).
         path: key path of the bed block, for error messages.
 
     Returns:
@@ -276,6 +278,8 @@ def make_bed(config: BedConfig | None = None, dem=None, seed: int | None = None,
             raise InputError(f"{path}.{key}", f"unknown material {name!r}; defined: "
                              f"{', '.join(physics.get('materials', {}))}")
     cached = None
+    if cache_dir == "default":
+        cache_dir = DEFAULT_CACHE_DIR
     if cache_dir is not None:
         cached = Path(cache_dir) / f"{cache_key(config, physics)}.npz"
         if cached.is_file():

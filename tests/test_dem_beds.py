@@ -108,3 +108,26 @@ def test_settled_bed_height_and_packing_are_plausible(one_thread):
     core_packing = core.sum() * 4 / 3 * math.pi * config.radius_m**3 / core_volume
     assert 0.55 < core_packing < 0.64
     assert float(bed["settle_time_s"]) < config.max_settle_s  # it did come to rest
+
+
+def test_scenario_bed_block_builds_the_simulation(tmp_path, one_thread, monkeypatch):
+    # `particles: bed:` in a dem block: settled with that block's own materials and pairs.
+    from dem.simulation import Simulation
+
+    monkeypatch.setattr(beds, "DEFAULT_CACHE_DIR", tmp_path)
+    raw = {
+        "materials": {"grain": beds.TABLE_4_16_MATERIALS["particle"],
+                      "steel": {"youngs_modulus_Pa": 2.0e11, "poisson_ratio": 0.3,
+                                "density_kgm3": 7800.0}},
+        "pairs": [{"materials": ["grain", "grain"], "restitution": 0.5, "static_friction": 0.5,
+                   "rolling_friction": 0.005},
+                  {"materials": ["grain", "steel"], "restitution": 0.5, "static_friction": 0.5,
+                   "rolling_friction": 0.005}],
+        "particles": {"bed": {**SETTLE, "material": "grain", "wall_material": "steel"}},
+    }
+    sim = Simulation.from_dict(raw)
+    assert sim.n_particles == load(beds.BedConfig, SETTLE).n_particles
+    assert len(list(tmp_path.glob("*.npz"))) == 1
+    raw["particles"]["bed"]["material"] = "sand"
+    with pytest.raises(InputError, match="dem.particles.bed.material"):
+        Simulation.from_dict(raw)
