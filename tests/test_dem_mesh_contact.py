@@ -1,8 +1,10 @@
 """Sphere-mesh contact detection of dem.mesh_contact: one contact per touching surface patch."""
 
 import numpy as np
+import pytest
 import trimesh
 
+from dem.errors import InputError
 from dem.mesh_contact import MeshSet, MeshWall
 from dem.mesh_geometry import closest_point_on_triangle
 
@@ -110,3 +112,35 @@ def test_concave_corner_keeps_both_walls_and_convex_box_edge_only_one():
     assert [len(c) for c in found] == [2, 3, 1]
     for contacts in found:
         np.testing.assert_allclose([c[3] for c in contacts], radius - 3e-4, rtol=1e-9)
+
+
+def test_bad_meshes_and_motions_are_refused_with_the_key():
+    vertices, faces = _grid_square(1)
+    with pytest.raises(InputError, match="walls.w.faces"):
+        MeshWall("w", vertices, faces + 10, 0, reach_m=1e-3)
+    with pytest.raises(InputError, match="walls.w.vertices_m"):
+        MeshWall("w", np.full((4, 3), np.nan), faces, 0, reach_m=1e-3)
+    with pytest.raises(InputError, match="walls.w.reach_m"):
+        MeshWall("w", vertices, faces, 0, reach_m=0.0)
+    with pytest.raises(InputError, match="walls.w.file"):
+        MeshWall.from_file("w", "/nonexistent/cutter.stl", 0, reach_m=1e-3)
+    wall = MeshWall("w", vertices, faces, 0, reach_m=1e-3)
+    with pytest.raises(InputError, match="quaternion_wxyz"):
+        wall.set_motion([0, 0, 0], [0, 0, 0, 0], [0, 0, 0], [0, 0, 0])
+    with pytest.raises(InputError, match="angular_velocity_radps"):
+        wall.set_motion([0, 0, 0], [1, 0, 0, 0], [0, 0, 0], [0, np.nan, 0])
+    with pytest.raises(InputError, match="no mesh called 'x'"):
+        MeshSet([wall]).mean_wrench("x")
+    with pytest.raises(InputError, match="unique"):
+        MeshSet([wall, wall])
+
+
+def test_mesh_read_from_stl_in_millimetres_matches_the_generated_one(tmp_path):
+    box = trimesh.creation.box(extents=(10.0, 10.0, 10.0))  # mm
+    box.export(tmp_path / "box.stl")
+    from_file = MeshWall.from_file("box", tmp_path / "box.stl", 0, reach_m=5e-4, scale_to_m=1e-3)
+    generated = MeshWall.from_trimesh("box", trimesh.creation.box(extents=(0.01,) * 3), 0, 5e-4)
+    points = np.array([[0.0052, 0.0, 0.001], [0.0052, 0.0052, 0.0]])
+    for a, b in zip(_contacts(from_file, points, 5e-4), _contacts(generated, points, 5e-4)):
+        assert len(a) == len(b) == 1
+        np.testing.assert_allclose(a[0][2], b[0][2], atol=1e-12)

@@ -259,3 +259,61 @@ def test_mesh_moving_against_a_resting_sphere_equals_sphere_moving_against_mesh(
     np.testing.assert_allclose(resting.x - origin, flying.x, rtol=0, atol=1e-15)
     np.testing.assert_allclose(resting.v + v, flying.v, atol=1e-12)
     np.testing.assert_allclose(resting.w, flying.w, rtol=1e-9, atol=1e-9)
+
+
+def test_two_meshes_in_one_set_act_independently(pair_params):
+    # A set packs the meshes' faces, bins and vertices end to end: a sphere on the second
+    # mesh must see it exactly as a set holding that mesh alone, and nothing on the first.
+    paddle = MeshWall.from_trimesh("paddle", _paddle(), AL, reach_m=RADIUS)
+    floor = MeshWall("floor", *_grid_square(8), AL, reach_m=RADIUS)
+    pos = [0.0043, 0.0061, RADIUS - 1e-6]
+    both = _Spheres([paddle, floor], pos, [0.1, 0.0, -0.2])
+    both.meshes.set_motion("paddle", [0.0, 0.0, 0.05], [1, 0, 0, 0], [0, 0, 0], [0, 0, 100.0])
+    alone = _Spheres([floor], pos, [0.1, 0.0, -0.2])
+    fb, tb, _ = both.forces(pair_params, 1e-7)
+    fa, ta, _ = alone.forces(pair_params, 1e-7)
+    assert fa[0, 2] > 0
+    np.testing.assert_array_equal(fb, fa)
+    np.testing.assert_array_equal(tb, ta)
+    np.testing.assert_array_equal(both.meshes.wrench[1][0], 0.0)
+    np.testing.assert_array_equal(both.meshes.wrench[1][1], alone.meshes.wrench[1][0])
+    assert both.meshes.contacts("floor", both.x, both.r)[0][0][0] == \
+        alone.meshes.contacts("floor", alone.x, alone.r)[0][0][0]
+
+
+def test_wrench_does_not_depend_on_the_thread_count(pair_params):
+    # Per-chunk partial sums reduced in a fixed order: the same bits on 1 and 2 threads.
+    import numba
+
+    rng = np.random.default_rng(11)
+    n = 900  # several chunks
+    xy = rng.uniform(0.0, 0.01, (n, 2))
+    pos = np.column_stack([xy, rng.uniform(RADIUS - 2e-6, RADIUS + 1e-6, n)])
+    results = []
+    for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+        numba.set_num_threads(threads)
+        s = _Spheres([MeshWall("floor", *_grid_square(8), AL, reach_m=RADIUS)], pos,
+                     np.full((n, 3), 0.05))
+        results.append(s.forces(pair_params, 1e-7))
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    np.testing.assert_array_equal(results[0][0], results[1][0])
+    np.testing.assert_array_equal(results[0][2], results[1][2])
+
+
+def test_history_is_kept_while_touching_and_cleared_after(pair_params):
+    wall = MeshWall("floor", *_grid_square(8), AL, reach_m=RADIUS)
+    s = _Spheres([wall], [0.005, 0.005, RADIUS - 1e-6], [0.2, 0.0, 0.0])
+    s.forces(pair_params, 1e-7)
+    s.forces(pair_params, 1e-7)
+    shear = s.meshes.history[2][0, 0]
+    assert s.contacts()[0] == 1 and np.linalg.norm(shear) > 0  # spring loaded by sliding
+    s.x[0, 2] = RADIUS + 1e-6  # lift off
+    s.forces(pair_params, 1e-7)
+    assert s.contacts()[0] == 0
+    np.testing.assert_array_equal(s.meshes.history[2][0, 0], 0.0)
+    s.x[0, 2] = RADIUS - 1e-6  # touch again, then leave far (outside the bounding sphere)
+    s.forces(pair_params, 1e-7)
+    s.x[0, 2] = 0.5
+    s.forces(pair_params, 1e-7)
+    assert s.contacts()[0] == 0
+    np.testing.assert_array_equal(s.meshes.history[2][0, 0], 0.0)
