@@ -1,8 +1,13 @@
 """Moving rigid triangle-mesh walls: sphere-mesh contacts without double counting, with wrench.
 
-A :class:`MeshWall` is a mesh in its own frame with its faces binned; a :class:`MeshSet` packs all
-walls of a simulation into flat arrays, holds their motion, contact history and reaction wrench,
-and is what the stepper uses. One step, in the order of ``dem.stepper.run_steps``::
+A :class:`MeshWall` is a mesh in its own frame with its faces binned. A :class:`MeshSet` packs
+walls into flat arrays and holds their motion, contact history and reaction wrench; each
+``MeshWall`` owns a one-mesh set so that it can be driven on its own from Python, as
+``dem.simulation`` does (per step: ``advance_pose(dt)`` after the drift, ``add_forces(...)``
+after the particle forces, before the second half kick; ``reset_wrench``/``mean_wrench`` around
+``Simulation.step(n)`` give the contract's ``mesh_wrench(name)``: world frame, torque about the
+mesh frame origin, averaged over the steps). Both kernels are ``@njit`` on tuples of arrays, so
+a compiled step loop (``dem.stepper.run_steps``) can call them for all meshes at once::
 
     kick_drift(...)                                       # particles to t + dt
     advance_poses(mesh_set.motion, dt_s)                  # meshes to t + dt (constant twist)
@@ -13,12 +18,9 @@ and is what the stepper uses. One step, in the order of ``dem.stepper.run_steps`
                 overlap_ratio)                            # adds the mesh contacts
     kick_status(...)
 
-Both kernels are ``@njit`` and take the tuples of arrays as they are, so they can run inside a
-compiled multi-step loop; from Python, ``MeshSet.advance`` and ``MeshSet.add_forces`` do the same.
-Between ``MeshSet.set_motion`` calls the meshes move with constant linear and angular velocity.
-The wrench of the particles on each mesh is summed over the force evaluations; ``reset_wrench``
-at the start of ``Simulation.step(n)`` and ``mean_wrench(name)`` at its end give the contract's
-``mesh_wrench(name)`` (world frame, torque about the mesh frame origin, averaged per step).
+(``mesh_set.ensure_particles(n, max_radius_m)`` once before; ``mesh_set.wrench[1] /
+mesh_set.wrench[2]`` is the mean wrench.) Between ``set_motion`` calls a mesh moves with constant
+linear and angular velocity.
 
 Detection works in the mesh's own frame: faces are binned once in a uniform grid of the body
 frame (``dem.mesh_geometry.bin_faces``) and each particle near the mesh is carried into that frame
@@ -33,6 +35,8 @@ separate contact; if it is equally close, g reports the same point and one of th
 This keeps face contacts, drops the edge/vertex duplicates of shared edges and vertices and the
 edge contacts of a neighbour whose face already carries the contact (coplanar or convex ridge,
 at any mesh resolution), and keeps genuinely distinct contacts (a sphere in a concave corner).
+A face-interior candidate is only compared with equally distant faces: on a mesh without
+self-intersections no closer face passes through the inside of another face.
 
 Tangential history: ``N_SLOTS`` slots per particle and mesh, each holding the contact normal and
 the tangential and rolling springs of ``dem.contact``, all in the mesh frame (they turn with the
