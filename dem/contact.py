@@ -9,12 +9,14 @@ How callers build the inputs (LIGGGHTS ``hertz``/``mindlin``/``epsd2`` conventio
 * ``normal``: unit vector from the other body towards this particle's centre (for spheres
   ``(x_i - x_j)/|x_i - x_j|``; for a wall, the wall normal on the particle's side).
 * ``v_rel``: velocity of this particle's contact point minus the other body's contact point,
-  ``v_i - v_j - (R_i ω_i + R_j ω_j) × n`` for two spheres, ``v_i - R_i ω_i × n - v_wall(c)`` for a
-  wall moving with velocity ``v_wall(c) = v + Ω × (c - origin)`` at the contact point ``c``.
+  ``v_i - v_j - (a_i ω_i + a_j ω_j) × n`` for two spheres with lever arms a = R - δ/2 (so that
+  a_i + a_j = |x_i - x_j| and the pair exerts no net torque), ``v_i - a_i ω_i × n - v_wall(c)``
+  with a_i = R_i - δ for a wall moving with velocity ``v_wall(c) = v + Ω × (c - origin)`` at the
+  contact point ``c``.
 * ``w_rel``: ``ω_i - ω_j`` (``ω_i - Ω`` for a wall).
-* The torque of the returned contact force about this particle's centre is ``-R_i n × F``; add
+* The torque of the returned contact force about this particle's centre is ``-a_i n × F``; add
   the returned rolling torque to it.  For two spheres the other body receives ``-F``,
-  ``-R_j n × F`` and ``-M_roll``; computing the contact from each side (full neighbour list)
+  ``-a_j n × F`` and ``-M_roll``; computing the contact from each side (full neighbour list)
   gives exactly those values because every operation below is odd in (n, v_rel, w_rel, history).
 * ``r_eff``: R* = R_i R_j/(R_i + R_j) (R_i for a wall), ``m_eff``: m* (m_i for a wall),
   ``r_roll``: rolling radius R_r of eq. 4.16 (R* for spheres, R_i for a wall).
@@ -41,8 +43,12 @@ def contact_force(delta_n, normal, v_rel, w_rel, r_eff, m_eff, r_roll, params, s
     ``params[PAIR_CLAMP]`` is 1.  Tangential (eq. 4.10–4.15, LIGGGHTS ``tangential history``):
     the spring displacement ``shear`` is rotated onto the current tangent plane (keeping its
     length), incremented by ``v_t dt``; ``F_t = -k_t shear - γ_t v_t`` with ``k_t = S_t =
-    8 G* √(R* δ)``.  If ``k_t |shear| > μs |F_n|`` (eq. 4.11) the spring force is scaled to the
-    Coulomb limit, the damping dropped and ``shear`` reset to ``-F_t/k_t``.  Rolling (eq. 4.16,
+    8 G* √(R* δ)``.  If ``|F_t| > μs |F_n|`` (eq. 4.11) F_t is scaled to the Coulomb limit and
+    the spring alone made to carry it, ``shear = -F_t/k_t`` (as LIGGGHTS, which however tests
+    the spring part alone and adds the damping below the limit, so that its total can exceed
+    μs F_n at the start of a fast oblique contact: +16 % rebound spin at ψ = 10 in
+    tests/test_dem_contact.py; eq. 4.11 bounds the total, as here.  Resetting the spring to
+    ``-(F_t + γ_t v_t)/k_t`` as LAMMPS does flips the force at fast sliding.)  Rolling (eq. 4.16,
     LIGGGHTS ``rolling_friction epsd2``): a rolling spring ``k_r = 2.25 k_n μr² R_r²`` accumulates
     the torque ``roll += k_r ω_t dt`` (ω_t: ``w_rel`` without its normal part), capped at
     ``μr R_r |F_n|``; the torque on this particle is ``-roll``.  When rolling persists the cap holds
@@ -88,23 +94,19 @@ def contact_force(delta_n, normal, v_rel, w_rel, r_eff, m_eff, r_roll, params, s
     shear[0] += vtx * dt
     shear[1] += vty * dt
     shear[2] += vtz * dt
-    ftx = -kt * shear[0]
-    fty = -kt * shear[1]
-    ftz = -kt * shear[2]
-    ft_spring = math.sqrt(ftx * ftx + fty * fty + ftz * ftz)
+    ftx = -kt * shear[0] - gamma_t * vtx
+    fty = -kt * shear[1] - gamma_t * vty
+    ftz = -kt * shear[2] - gamma_t * vtz
+    ft_mag = math.sqrt(ftx * ftx + fty * fty + ftz * ftz)
     ft_limit = params[PAIR_MU_S] * fn_abs
-    if ft_spring > ft_limit:
-        scale = ft_limit / ft_spring
+    if ft_mag > ft_limit:
+        scale = ft_limit / ft_mag
         ftx *= scale
         fty *= scale
         ftz *= scale
         shear[0] = -ftx / kt
         shear[1] = -fty / kt
         shear[2] = -ftz / kt
-    else:
-        ftx -= gamma_t * vtx
-        fty -= gamma_t * vty
-        ftz -= gamma_t * vtz
 
     mu_r = params[PAIR_MU_R]
     mx = 0.0

@@ -77,10 +77,13 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 ny = dy * inv
                 nz = dz * inv
                 delta = reach - dist
-                # arm-weighted spin, symmetric in (i, j): R_i ω_i + R_j ω_j
-                sx = ri * wxi + rj * angular_velocity_radps[j, 0]
-                sy = ri * wyi + rj * angular_velocity_radps[j, 1]
-                sz = ri * wzi + rj * angular_velocity_radps[j, 2]
+                # lever arms to the contact point, a_i + a_j = |x_i - x_j|, so that the pair
+                # exerts no net torque; arm-weighted spin a_i ω_i + a_j ω_j, symmetric in (i, j)
+                arm_i = ri - 0.5 * delta
+                arm_j = rj - 0.5 * delta
+                sx = arm_i * wxi + arm_j * angular_velocity_radps[j, 0]
+                sy = arm_i * wyi + arm_j * angular_velocity_radps[j, 1]
+                sz = arm_i * wzi + arm_j * angular_velocity_radps[j, 2]
                 vrx = vxi - velocity_mps[j, 0] - (sy * nz - sz * ny)
                 vry = vyi - velocity_mps[j, 1] - (sz * nx - sx * nz)
                 vrz = vzi - velocity_mps[j, 2] - (sx * ny - sy * nx)
@@ -96,10 +99,10 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 fx += cfx
                 fy += cfy
                 fz += cfz
-                # torque of the contact force about the centre: (-R_i n) x F
-                tx += mx - ri * (ny * cfz - nz * cfy)
-                ty += my - ri * (nz * cfx - nx * cfz)
-                tz += mz - ri * (nx * cfy - ny * cfx)
+                # torque of the contact force about the centre: (-a_i n) x F
+                tx += mx - arm_i * (ny * cfz - nz * cfy)
+                ty += my - arm_i * (nz * cfx - nx * cfz)
+                tz += mz - arm_i * (nx * cfy - ny * cfx)
                 contacts += 1
                 ratio = delta / min(ri, rj)
                 if ratio > worst:
@@ -116,9 +119,10 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                         plane_shear[i, p, k] = 0.0
                         plane_roll[i, p, k] = 0.0
                     continue
-                vrx = vxi - ri * (wyi * nz - wzi * ny)
-                vry = vyi - ri * (wzi * nx - wxi * nz)
-                vrz = vzi - ri * (wxi * ny - wyi * nx)
+                # the contact point lies on the plane, at the arm `gap` from the centre
+                vrx = vxi - gap * (wyi * nz - wzi * ny)
+                vry = vyi - gap * (wzi * nx - wxi * nz)
+                vrz = vzi - gap * (wxi * ny - wyi * nx)
                 cfx, cfy, cfz, mx, my, mz = contact_force(
                     delta, (nx, ny, nz), (vrx, vry, vrz), (wxi, wyi, wzi), ri, mi, ri,
                     pair_params[mat_i, plane_material[p]], plane_shear[i, p], plane_roll[i, p],
@@ -126,9 +130,9 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 fx += cfx
                 fy += cfy
                 fz += cfz
-                tx += mx - ri * (ny * cfz - nz * cfy)
-                ty += my - ri * (nz * cfx - nx * cfz)
-                tz += mz - ri * (nx * cfy - ny * cfx)
+                tx += mx - gap * (ny * cfz - nz * cfy)
+                ty += my - gap * (nz * cfx - nx * cfz)
+                tz += mz - gap * (nx * cfy - ny * cfx)
                 contacts += 1
                 ratio = delta / ri
                 if ratio > worst:

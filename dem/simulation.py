@@ -20,6 +20,7 @@ import math
 from pathlib import Path
 from typing import Any, Protocol
 
+import numba
 import numpy as np
 
 from dem import materials, stepper
@@ -31,6 +32,10 @@ from dem.neighbours import NeighbourList
 from dem.schema import load
 from dem.state import ParticleState
 from dem.status import OUT_OF_DOMAIN
+
+PARALLEL_MIN_PARTICLES = 4096
+"""Below this many particles the kernels run on one thread: waking threads for a few particles
+costs more than it saves (8 ms instead of 17 µs per step for 2 particles on a busy machine)."""
 
 _STATE_KEYS = ("position_m", "velocity_mps", "angular_velocity_radps", "force_N", "torque_Nm",
                "status", "region_id", "contact_count")
@@ -283,11 +288,17 @@ class Simulation:
         overlap above ``blowup_overlap_ratio``."""
         for mesh in self.meshes.values():
             mesh.reset_wrench()
-        if self.meshes or self.terms:
-            for _ in range(int(n_steps)):
-                self._python_step()
-        else:
-            self._compiled_steps(int(n_steps))
+        threads = numba.get_num_threads()
+        if self.n_particles < PARALLEL_MIN_PARTICLES:
+            numba.set_num_threads(1)
+        try:
+            if self.meshes or self.terms:
+                for _ in range(int(n_steps)):
+                    self._python_step()
+            else:
+                self._compiled_steps(int(n_steps))
+        finally:
+            numba.set_num_threads(threads)
 
     # ----------------------------------------------------------------------------- stepping
 

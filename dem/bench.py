@@ -1,0 +1,100 @@
+"""DEM throughput benchmark (issue case a): a resting 1 mm bed in a box, table 4.16 materials.
+
+The bed is either read from ``bed_file`` (``position_m[N,3]``, ``radius_m[N]``, ``box_m`` =
+[xmin, xmax, ymin, ymax, zmin], e.g. a ``dem.beds`` cache file, so another engine can be timed on
+the same state) or, by default, laid out as touching columns (square lattice, 6 contacts per
+particle like a random bed) sagging under gravity onto the floor: it takes seconds to build where
+settling a poured 100,000-particle bed takes an hour on two cores.  Timing covers stepping only,
+after a warm-up call that includes the JIT compilation (``warmup_s``).
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from dem.beds import box_walls
+from dem.simulation import Simulation
+
+TABLE_4_16 = {
+    "materials": {
+        "particle": {"youngs_modulus_Pa": 1.0e8, "poisson_ratio": 0.35, "density_kgm3": 3000.0},
+        "al6061": {"youngs_modulus_Pa": 6.89e10, "poisson_ratio": 0.33, "density_kgm3": 2700.0},
+    },
+    "pairs": [
+        {"materials": ["particle", "particle"], "restitution": 0.5, "static_friction": 0.5,
+         "rolling_friction": 0.005},
+        {"materials": ["particle", "al6061"], "restitution": 0.5, "static_friction": 0.5,
+         "rolling_friction": 0.005},
+    ],
+}
+DT_S = 5.0e-6
+"""Table 4.4 time step."""
+
+RADIUS_M = 0.5e-3
+
+
+def lattice_bed(n: int, radius_m: float = RADIUS_M, height_layers: int = 30):
+    """n spheres in touching vertical columns on a square grid, bottom layer on the floor.
+
+    Returns:
+        (position_m[n, 3], radius_m[n], box_m[5]) with the box fitted around the columns.
+    """
+    layers = min(height_layers, n)
+    per_layer = math.ceil(n / layers)
+    side = math.ceil(math.sqrt(per_layer))
+    pitch = 2.0 * radius_m * (1.0 - 1e-4)  # slight overlap: contacts exist from the start
+    k = np.arange(n)
+    layer, rest = np.divmod(k, side * side)
+    row, col = np.divmod(rest, side)
+    position = np.stack([col * pitch, row * pitch, radius_m * (1 - 1e-4) + layer * pitch], axis=1)
+    position[:, :2] += radius_m
+    box = np.array([0.0, side * pitch + 0.2 * radius_m, 0.0, side * pitch + 0.2 * radius_m, 0.0])
+    return position, np.full(n, radius_m), box
+
+
+def build(position_m, radius_m, box_m, dt_s: float = DT_S) -> Simulation:
+    """Simulation of the bed with table 4.16 materials in the box's floor and four side walls."""
+    with tempfile.TemporaryDirectory() as tmp:
+        file = Path(tmp) / "bed.npz"
+        np.savez(file, position_m=position_m, radius_m=radius_m,
+                 material=np.full(len(radius_m), "particle"))
+        return Simulation.from_dict({
+            "gravity_mps2": [0.0, 0.0, -9.81], "dt_s": dt_s, "restitution_mode": "exact",
+            **TABLE_4_16, "particles": {"file": str(file)}, "walls": box_walls(box_m, "al6061"),
+            "initial_overlap_ratio": 0.05})
+
+
+def run_bench(particles: int = 20_000, threads: int = 1, steps: int = 200,
+              bed_file: str | None = None) -> dict:
+    """Time `steps` steps of the resting bed on `threads` threads.
+
+    Returns:
+        JSON-ready dict: particles, threads, steps, wall_s (stepping only, after warm-up),
+        particle_steps_per_s, warmup_s, neighbour_rebuilds, dt_s, bed ("lattice" or the file).
+    """
+    if bed_file is not None:
+        with np.load(bed_file) as data:
+            position, radius, box = data["position_m"], data["radius_m"], data["box_m"]
+    else:
+        position, radius, box = lattice_bed(particles)
+    numba.set_num_threads(int(threads))
+    started = time.perf_counter()
+    sim = build(position, radius, box)
+    sim.step(5)
+    warmup_s = time.perf_counter() - started
+    rebuilds = sim.neighbours.rebuilds
+    started = time.perf_counter()
+    sim.step(int(steps))
+    wall_s = time.perf_counter() - started
+    return {
+        "particles": sim.n_particles, "threads": int(threads), "steps": int(steps),
+        "wall_s": wall_s, "particle_steps_per_s": sim.n_particles * int(steps) / wall_s,
+        "warmup_s": warmup_s, "neighbour_rebuilds": sim.neighbours.rebuilds - rebuilds,
+        "dt_s": sim.dt_s, "bed": bed_file or "lattice",
+    }

@@ -1,0 +1,77 @@
+"""Verlet neighbour lists: equal to brute force, overflow handled, history survives a rebuild."""
+
+import numpy as np
+
+from dem.neighbours import NeighbourList
+
+
+def brute_force_pairs(position, radius, skin, active):
+    """All (i, j), i < j, with |x_i - x_j| < R_i + R_j + skin, by the O(N²) definition."""
+    d = np.linalg.norm(position[:, None, :] - position[None, :, :], axis=2)
+    reach = radius[:, None] + radius[None, :] + skin
+    both = active[:, None] & active[None, :]
+    i, j = np.nonzero(np.triu((d < reach) & both, k=1))
+    return np.stack([i, j], axis=1)
+
+
+def cloud(n=600, seed=1):
+    rng = np.random.default_rng(seed)
+    position = rng.uniform(0, 0.01, (n, 3))
+    position[: n // 10] += 0.05  # a far, sparse group: grid spans a large empty region
+    radius = rng.uniform(0.2e-3, 0.5e-3, n)
+    return position, radius
+
+
+def test_list_equals_brute_force_including_inactive_particles():
+    position, radius = cloud()
+    active = np.ones(len(radius), bool)
+    active[::7] = False
+    skin = 0.15e-3
+    nl = NeighbourList(len(radius), skin, radius.max())
+    nl.build(position, radius, active)
+    np.testing.assert_array_equal(nl.pairs(), brute_force_pairs(position, radius, skin, active))
+    # every row is sorted and both directions are listed
+    for i in range(len(radius)):
+        row = nl.neighbours[i, : nl.count[i]]
+        assert np.all(np.diff(row) > 0)
+        for j in row:
+            assert i in nl.neighbours[j, : nl.count[j]]
+
+
+def test_overflow_grows_capacity_and_replays():
+    position, radius = cloud()
+    active = np.ones(len(radius), bool)
+    nl = NeighbourList(len(radius), 0.15e-3, radius.max(), capacity=1)
+    nl.build(position, radius, active)
+    longest = int(nl.count.max())
+    assert longest > 1 and nl.capacity >= longest  # overflowed on purpose, then reallocated
+    np.testing.assert_array_equal(nl.pairs(), brute_force_pairs(position, radius, 0.15e-3, active))
+
+
+def test_history_survives_rebuild_and_moves_with_the_pair():
+    position, radius = cloud(200)
+    active = np.ones(len(radius), bool)
+    nl = NeighbourList(len(radius), 0.15e-3, radius.max())
+    nl.build(position, radius, active)
+    rows = np.repeat(np.arange(len(radius)), nl.count)
+    cols = np.concatenate([nl.neighbours[i, : nl.count[i]] for i in range(len(radius))])
+    # tag every directed entry with its (i, j)
+    for i, j in zip(rows, cols):
+        b = list(nl.neighbours[i, : nl.count[i]]).index(j)
+        nl.shear[i, b] = (i, j, 1.0)
+        nl.roll[i, b] = (j, i, 2.0)
+    moved = position.copy()
+    moved[:, 0] += np.linspace(0, 0.2e-3, len(radius))  # reorders some rows
+    assert nl.needs_rebuild(moved, active)
+    nl.build(moved, radius, active)
+    kept = 0
+    for i in range(len(radius)):
+        for b in range(nl.count[i]):
+            j = nl.neighbours[i, b]
+            if j in cols[rows == i]:
+                np.testing.assert_array_equal(nl.shear[i, b], (i, j, 1.0))
+                np.testing.assert_array_equal(nl.roll[i, b], (j, i, 2.0))
+                kept += 1
+            else:
+                assert not nl.shear[i, b].any() and not nl.roll[i, b].any()
+    assert kept > 0.5 * len(rows)  # most pairs survive the shift

@@ -1,0 +1,171 @@
+"""Simulation API: determinism, checkpoints, status bookkeeping, time step, input errors, output."""
+
+import copy
+import json
+
+import numpy as np
+import pytest
+
+from dem.errors import BlowUpError, InputError
+from dem.output import run_dem_scenario
+from dem.simulation import Simulation
+from dem.status import IN_BED, IN_FLIGHT, IN_REGION, OUT_OF_DOMAIN
+
+R = 0.5e-3
+SOFT = {"youngs_modulus_Pa": 1.0e8, "poisson_ratio": 0.35, "density_kgm3": 3000.0}
+AL = {"youngs_modulus_Pa": 6.89e10, "poisson_ratio": 0.33, "density_kgm3": 2700.0}
+
+
+def heap(n_side=4, layers=3, jitter=0.1, seed=0):
+    """Spheres on a jittered lattice above a floor, falling (a small deterministic pile)."""
+    rng = np.random.default_rng(seed)
+    spacing = 2.2 * R
+    particles = []
+    for k in range(layers):
+        for i in range(n_side):
+            for j in range(n_side):
+                x = np.array([i, j, k], float) * spacing + (0, 0, 1.2 * R)
+                x[:2] += rng.uniform(-jitter, jitter, 2) * R
+                particles.append({"material": "p", "radius_m": R, "position_m": x.tolist(),
+                                  "velocity_mps": rng.uniform(-0.05, 0.05, 3).tolist()})
+    return {
+        "gravity_mps2": [0, 0, -9.81], "dt_s": "auto", "duration_s": 2e-4,
+        "materials": {"p": dict(SOFT), "al": dict(AL)},
+        "pairs": [{"materials": ["p", "p"], "restitution": 0.5, "static_friction": 0.5,
+                   "rolling_friction": 0.05},
+                  {"materials": ["al", "p"], "restitution": 0.5, "static_friction": 0.5,
+                   "rolling_friction": 0.05}],
+        "particles": {"explicit": particles},
+        "walls": [{"type": "plane", "point_m": [0, 0, 0], "normal": [0, 0, 1], "material": "al"},
+                  {"type": "plane", "point_m": [-1.2 * R, 0, 0], "normal": [1, 0, 0],
+                   "material": "al"}],
+    }
+
+
+def final_state(sim):
+    s = sim.state
+    return np.concatenate([s.position_m.ravel(), s.velocity_mps.ravel(),
+                           s.angular_velocity_radps.ravel()])
+
+
+class NoForce:
+    """An extra force term that adds nothing: forces the step-by-step Python path."""
+
+    def add_forces(self, state, force_N, torque_Nm):
+        force_N += 0.0
+
+
+def test_same_input_is_bit_identical_and_paths_agree():
+    a, b, c = (Simulation.from_dict(heap(), seed=3) for _ in range(3))
+    c.add_force_term(NoForce())
+    for sim in (a, b):
+        sim.step(800)
+    for _ in range(800):
+        c.step(1)
+    assert a.neighbours.rebuilds > 1  # the run crossed neighbour rebuilds
+    np.testing.assert_array_equal(final_state(a), final_state(b))
+    np.testing.assert_array_equal(final_state(a), final_state(c))
+
+
+def test_checkpoint_restore_continues_bit_for_bit():
+    straight = Simulation.from_dict(heap())
+    straight.step(1200)
+    resumed = Simulation.from_dict(heap())
+    resumed.step(500)
+    saved = copy.deepcopy(resumed.checkpoint())
+    resumed.step(300)  # wander off, then come back
+    resumed.restore(saved)
+    assert resumed.step_count == 500
+    resumed.step(700)
+    np.testing.assert_array_equal(final_state(straight), final_state(resumed))
+    # a fresh simulation restored from the checkpoint also continues exactly
+    fresh = Simulation.from_dict(heap())
+    fresh.restore(saved)
+    fresh.step(700)
+    np.testing.assert_array_equal(final_state(straight), final_state(fresh))
+
+
+def test_status_domain_and_regions():
+    raw = heap(n_side=2, layers=1)
+    raw["particles"]["explicit"][0]["velocity_mps"] = [0, 0, 5.0]  # leaves through the top
+    raw["domain"] = {"min_m": [-0.01, -0.01, -0.01], "max_m": [0.01, 0.01, 0.0022]}
+    raw["regions"] = {"corner": {"min_m": [1.5 * R, 1.5 * R, 0], "max_m": [0.01, 0.01, 0.01]}}
+    sim = Simulation.from_dict(raw)
+    sim.step(int(2e-3 / sim.dt_s))
+    s = sim.state
+    assert s.status[0] == OUT_OF_DOMAIN
+    frozen = s.position_m[0].copy()
+    sim.step(10)
+    np.testing.assert_array_equal(s.position_m[0], frozen)  # kept, excluded, not integrated
+    assert s.status[3] == IN_REGION and s.region_id[3] == 0
+    assert set(s.status[1:3]) <= {IN_BED, IN_FLIGHT}
+    assert len(s.status) == 4  # nothing vanishes
+
+
+def test_dt_auto_and_explicit_limits():
+    sim = Simulation.from_dict(heap(n_side=1, layers=1))
+    assert sim.dt_s == pytest.approx(0.2 * sim.critical_dt_s)
+    assert "Rayleigh" in sim.dt_note
+    raw = heap(n_side=1, layers=1)
+    raw["dt_s"] = 2 * sim.critical_dt_s
+    with pytest.raises(InputError) as error:
+        Simulation.from_dict(raw)
+    assert error.value.path == "dem.dt_s"
+    assert f"{sim.critical_dt_s:.4g}" in str(error.value) and f"{2 * sim.critical_dt_s:.4g}" in str(
+        error.value)
+
+
+@pytest.mark.parametrize("edit, path", [
+    (lambda r: r["particles"]["explicit"][0].update(radius_m=-1e-3),
+     "dem.particles.explicit.0.radius_m"),
+    (lambda r: r["materials"]["p"].update(poisson_ratio=0.5), "dem.materials.p.poisson_ratio"),
+    (lambda r: r["pairs"][0].update(restitution=1.2), "dem.pairs.0.restitution"),
+    (lambda r: r["pairs"][0].update(restitution=0.0), "dem.pairs.0.restitution"),
+    (lambda r: r["particles"]["explicit"][0].update(position_m=[0, float("nan"), 0]),
+     "dem.particles.explicit.0.position_m.1"),
+    (lambda r: r["particles"]["explicit"][1].update(
+        position_m=r["particles"]["explicit"][0]["position_m"]), "dem.particles"),
+    (lambda r: r["particles"]["explicit"][0].update(position_m=[0, 0, 0.5 * R]), "dem.particles"),
+    (lambda r: r["pairs"].pop(1), "dem.pairs"),
+    (lambda r: r["particles"]["explicit"][0].update(material="ice"),
+     "dem.particles.explicit.0.material"),
+    (lambda r: r.update(restitution_mode="lammps"), "dem.restitution_mode"),
+    (lambda r: r.update(gravity="down"), "dem.gravity"),
+])
+def test_bad_input_names_the_key(edit, path):
+    raw = heap(n_side=2, layers=1)
+    edit(raw)
+    with pytest.raises(InputError) as error:
+        Simulation.from_dict(raw)
+    assert error.value.path == path
+
+
+def test_yaml_style_string_numbers_are_read_as_numbers():
+    raw = heap(n_side=1, layers=1)
+    raw["materials"]["p"]["youngs_modulus_Pa"] = "1.0e8"
+    sim = Simulation.from_dict(raw)
+    assert sim.tables.youngs_modulus_Pa[0] == 1.0e8
+
+
+def test_blowup_reports_step_time_and_particle():
+    raw = heap(n_side=1, layers=1)
+    raw["particles"]["explicit"][0].update(velocity_mps=[0, 0, -200.0])  # far too fast for dt
+    sim = Simulation.from_dict(raw)
+    with pytest.raises(BlowUpError) as error:
+        sim.step(2000)
+    assert error.value.particle == 0 and error.value.step > 0
+    assert error.value.time_s == pytest.approx(error.value.step * sim.dt_s)
+
+
+def test_run_dem_scenario_writes_frames_and_results(tmp_path):
+    raw = {"kind": "dem", "name": "pile", "dem": heap(n_side=2, layers=2),
+           "output": {"interval_s": 5e-5}}
+    results = run_dem_scenario(raw, tmp_path, seed=0)
+    with np.load(tmp_path / "particles.npz") as npz:
+        t, x, status = npz["t_s"], npz["position_m"], npz["status"]
+        assert x.shape == (len(t), 8, 3) and status.shape == (len(t), 8)
+        assert npz["velocity_mps"].shape == npz["angular_velocity_radps"].shape == x.shape
+    assert t[0] == 0 and t[-1] == pytest.approx(2e-4, abs=results["dt_s"])
+    np.testing.assert_allclose(np.diff(t)[:-1], np.diff(t)[0])
+    saved = json.loads((tmp_path / "results.json").read_text())
+    assert saved["n_particles"] == 8 and sum(saved["status_counts"].values()) == 8
