@@ -29,9 +29,8 @@ import math
 
 from numba import njit
 
-from dem.materials import PAIR_BETA, PAIR_CLAMP, PAIR_MU_R, PAIR_MU_S, PAIR_SHEAR, PAIR_YOUNGS
-
-_TWO_SQRT_5_6 = 2.0 * math.sqrt(5.0 / 6.0)
+from dem.materials import (PAIR_CLAMP, PAIR_GAMMA_N, PAIR_GAMMA_T, PAIR_MU_R, PAIR_MU_S,
+                           PAIR_SHEAR, PAIR_YOUNGS)
 
 
 @njit(cache=True)
@@ -41,8 +40,8 @@ def contact_force(delta_n, normal, v_rel, w_rel, r_eff, m_eff, r_roll, params, s
     Normal (eq. 4.5–4.9): ``F_n = k_n δ - γ_n v_n`` with ``k_n = 4/3 E* √(R* δ)``,
     ``γ_n = 2√(5/6) β √(S_n m*)``, ``S_n = 2 E* √(R* δ)``; clamped at F_n ≥ 0 where
     ``params[PAIR_CLAMP]`` is 1.  Tangential (eq. 4.10–4.15, LIGGGHTS ``tangential history``):
-    the spring displacement ``shear`` is rotated onto the current tangent plane (keeping its
-    length), incremented by ``v_t dt``; ``F_t = -k_t shear - γ_t v_t`` with ``k_t = S_t =
+    the spring displacement ``shear`` is projected onto the current tangent plane (as LIGGGHTS),
+    incremented by ``v_t dt``; ``F_t = -k_t shear - γ_t v_t`` with ``k_t = S_t =
     8 G* √(R* δ)``.  If ``|F_t| > μs |F_n|`` (eq. 4.11) F_t is scaled to the Coulomb limit and
     the spring alone made to carry it, ``shear = -F_t/k_t`` (as LIGGGHTS, which however tests
     the spring part alone and adds the damping below the limit, so that its total can exceed
@@ -73,80 +72,85 @@ def contact_force(delta_n, normal, v_rel, w_rel, r_eff, m_eff, r_roll, params, s
     """
     nx, ny, nz = normal
     vx, vy, vz = v_rel
+    wx, wy, wz = w_rel
+    out = contact_force_scalar(
+        delta_n, nx, ny, nz, vx, vy, vz, wx, wy, wz, r_eff, m_eff, r_roll, params[PAIR_YOUNGS],
+        params[PAIR_SHEAR], params[PAIR_GAMMA_N], params[PAIR_GAMMA_T], params[PAIR_MU_S],
+        params[PAIR_MU_R], params[PAIR_CLAMP], shear[0], shear[1], shear[2], roll[0], roll[1],
+        roll[2], dt)
+    shear[0], shear[1], shear[2] = out[6], out[7], out[8]
+    roll[0], roll[1], roll[2] = out[9], out[10], out[11]
+    return out[0], out[1], out[2], out[3], out[4], out[5]
+
+
+@njit(cache=True)
+def contact_force_scalar(delta_n, nx, ny, nz, vx, vy, vz, wx, wy, wz, r_eff, m_eff, r_roll,
+                         e_eff, g_eff, gamma_n_coef, gamma_t_coef, mu_s, mu_r, clamp,
+                         s0, s1, s2, q0, q1, q2, dt):
+    """``contact_force`` on scalars, for hot loops (no array views): the pair row is passed as
+    its ``PAIR_*`` entries and the histories by value.
+
+    Returns:
+        (fx, fy, fz, mx, my, mz, s0, s1, s2, q0, q1, q2): force, rolling torque, and the updated
+        shear and roll history.
+    """
     sqrt_rd = math.sqrt(r_eff * delta_n)
-    e_eff = params[PAIR_YOUNGS]
     kn = 4.0 / 3.0 * e_eff * sqrt_rd
-    kt = 8.0 * params[PAIR_SHEAR] * sqrt_rd
-    damping = _TWO_SQRT_5_6 * params[PAIR_BETA]
-    gamma_n = damping * math.sqrt(2.0 * e_eff * sqrt_rd * m_eff)
-    gamma_t = damping * math.sqrt(kt * m_eff)
+    kt = 8.0 * g_eff * sqrt_rd
+    root = math.sqrt(sqrt_rd * m_eff)
+    gamma_n = gamma_n_coef * root  # 2√(5/6) β √(2 E* √(R*δ) m*)
+    gamma_t = gamma_t_coef * root  # 2√(5/6) β √(8 G* √(R*δ) m*)
 
     vn = vx * nx + vy * ny + vz * nz
     fn = kn * delta_n - gamma_n * vn
-    if fn < 0.0 and params[PAIR_CLAMP] != 0.0:
+    if fn < 0.0 and clamp != 0.0:
         fn = 0.0
     fn_abs = abs(fn)
 
     vtx = vx - vn * nx
     vty = vy - vn * ny
     vtz = vz - vn * nz
-    _rotate_onto_plane(shear, nx, ny, nz)
-    shear[0] += vtx * dt
-    shear[1] += vty * dt
-    shear[2] += vtz * dt
-    ftx = -kt * shear[0] - gamma_t * vtx
-    fty = -kt * shear[1] - gamma_t * vty
-    ftz = -kt * shear[2] - gamma_t * vtz
-    ft_mag = math.sqrt(ftx * ftx + fty * fty + ftz * ftz)
-    ft_limit = params[PAIR_MU_S] * fn_abs
-    if ft_mag > ft_limit:
-        scale = ft_limit / ft_mag
+    along = s0 * nx + s1 * ny + s2 * nz
+    s0 += vtx * dt - along * nx
+    s1 += vty * dt - along * ny
+    s2 += vtz * dt - along * nz
+    ftx = -kt * s0 - gamma_t * vtx
+    fty = -kt * s1 - gamma_t * vty
+    ftz = -kt * s2 - gamma_t * vtz
+    ft2 = ftx * ftx + fty * fty + ftz * ftz
+    ft_limit = mu_s * fn_abs
+    if ft2 > ft_limit * ft_limit:
+        scale = ft_limit / math.sqrt(ft2)
         ftx *= scale
         fty *= scale
         ftz *= scale
-        shear[0] = -ftx / kt
-        shear[1] = -fty / kt
-        shear[2] = -ftz / kt
+        s0 = -ftx / kt
+        s1 = -fty / kt
+        s2 = -ftz / kt
 
-    mu_r = params[PAIR_MU_R]
     mx = 0.0
     my = 0.0
     mz = 0.0
     if mu_r > 0.0:
-        wx, wy, wz = w_rel
         wn = wx * nx + wy * ny + wz * nz
         kr_dt = 2.25 * kn * mu_r * mu_r * r_roll * r_roll * dt
-        _rotate_onto_plane(roll, nx, ny, nz)
-        roll[0] += kr_dt * (wx - wn * nx)
-        roll[1] += kr_dt * (wy - wn * ny)
-        roll[2] += kr_dt * (wz - wn * nz)
-        roll_mag = math.sqrt(roll[0] * roll[0] + roll[1] * roll[1] + roll[2] * roll[2])
+        along = q0 * nx + q1 * ny + q2 * nz
+        q0 += kr_dt * (wx - wn * nx) - along * nx
+        q1 += kr_dt * (wy - wn * ny) - along * ny
+        q2 += kr_dt * (wz - wn * nz) - along * nz
+        roll2 = q0 * q0 + q1 * q1 + q2 * q2
         roll_limit = mu_r * r_roll * fn_abs
-        if roll_mag > roll_limit:
-            scale = roll_limit / roll_mag
-            roll[0] *= scale
-            roll[1] *= scale
-            roll[2] *= scale
-        mx = -roll[0]
-        my = -roll[1]
-        mz = -roll[2]
+        if roll2 > roll_limit * roll_limit:
+            scale = roll_limit / math.sqrt(roll2)
+            q0 *= scale
+            q1 *= scale
+            q2 *= scale
+        mx = -q0
+        my = -q1
+        mz = -q2
+    else:
+        q0 = 0.0
+        q1 = 0.0
+        q2 = 0.0
 
-    return (fn * nx + ftx, fn * ny + fty, fn * nz + ftz, mx, my, mz)
-
-
-@njit(cache=True)
-def _rotate_onto_plane(vec, nx, ny, nz):
-    """Remove the normal part of history vector `vec` in place, keeping its length."""
-    length2 = vec[0] * vec[0] + vec[1] * vec[1] + vec[2] * vec[2]
-    if length2 == 0.0:
-        return
-    along = vec[0] * nx + vec[1] * ny + vec[2] * nz
-    vec[0] -= along * nx
-    vec[1] -= along * ny
-    vec[2] -= along * nz
-    new2 = vec[0] * vec[0] + vec[1] * vec[1] + vec[2] * vec[2]
-    if new2 > 0.0:
-        scale = math.sqrt(length2 / new2)
-        vec[0] *= scale
-        vec[1] *= scale
-        vec[2] *= scale
+    return (fn * nx + ftx, fn * ny + fty, fn * nz + ftz, mx, my, mz, s0, s1, s2, q0, q1, q2)

@@ -2,7 +2,7 @@
 
 Loops over particle i and writes only row i of the outputs (race free with ``parallel=True``);
 contacts come from the full neighbour list of :mod:`dem.neighbours` and are evaluated with the
-contact law of :mod:`dem.contact`.  Summation runs over j in increasing order, so results do not
+contact law of :mod:`dem.contact` (its scalar form: no array views in the hot loop).  Summation runs over j in increasing order, so results do not
 depend on the thread count or on when the list was rebuilt.
 """
 
@@ -10,7 +10,9 @@ import math
 
 from numba import njit, prange
 
-from dem.contact import contact_force
+from dem.contact import contact_force_scalar
+from dem.materials import (PAIR_CLAMP, PAIR_GAMMA_N, PAIR_GAMMA_T, PAIR_MU_R, PAIR_MU_S,
+                           PAIR_SHEAR, PAIR_YOUNGS)
 
 
 @njit(cache=True, parallel=True)
@@ -88,14 +90,20 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 vry = vyi - velocity_mps[j, 1] - (sz * nx - sx * nz)
                 vrz = vzi - velocity_mps[j, 2] - (sx * ny - sy * nx)
                 mj = mass_kg[j]
-                r_eff = ri * rj / (ri + rj)
-                m_eff = mi * mj / (mi + mj)
-                cfx, cfy, cfz, mx, my, mz = contact_force(
-                    delta, (nx, ny, nz), (vrx, vry, vrz),
-                    (wxi - angular_velocity_radps[j, 0], wyi - angular_velocity_radps[j, 1],
-                     wzi - angular_velocity_radps[j, 2]),
-                    r_eff, m_eff, r_eff, pair_params[mat_i, material_id[j]], shear[i, b],
-                    roll[i, b], dt_s)
+                inv_sum = 1.0 / ((ri + rj) * (mi + mj))  # one division for R* and m*
+                r_eff = ri * rj * (mi + mj) * inv_sum
+                m_eff = mi * mj * (ri + rj) * inv_sum
+                mat_j = material_id[j]
+                (cfx, cfy, cfz, mx, my, mz, shear[i, b, 0], shear[i, b, 1], shear[i, b, 2],
+                 roll[i, b, 0], roll[i, b, 1], roll[i, b, 2]) = contact_force_scalar(
+                    delta, nx, ny, nz, vrx, vry, vrz, wxi - angular_velocity_radps[j, 0],
+                    wyi - angular_velocity_radps[j, 1], wzi - angular_velocity_radps[j, 2],
+                    r_eff, m_eff, r_eff, pair_params[mat_i, mat_j, PAIR_YOUNGS],
+                    pair_params[mat_i, mat_j, PAIR_SHEAR], pair_params[mat_i, mat_j, PAIR_GAMMA_N],
+                    pair_params[mat_i, mat_j, PAIR_GAMMA_T], pair_params[mat_i, mat_j, PAIR_MU_S],
+                    pair_params[mat_i, mat_j, PAIR_MU_R], pair_params[mat_i, mat_j, PAIR_CLAMP],
+                    shear[i, b, 0], shear[i, b, 1], shear[i, b, 2], roll[i, b, 0], roll[i, b, 1],
+                    roll[i, b, 2], dt_s)
                 fx += cfx
                 fy += cfy
                 fz += cfz
@@ -104,9 +112,9 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 ty += my - arm_i * (nz * cfx - nx * cfz)
                 tz += mz - arm_i * (nx * cfy - ny * cfx)
                 contacts += 1
-                ratio = delta / min(ri, rj)
-                if ratio > worst:
-                    worst = ratio
+                smaller = min(ri, rj)
+                if delta > worst * smaller:  # divide only when the worst ratio grows
+                    worst = delta / smaller
             for p in range(n_planes):
                 nx = plane_normal[p, 0]
                 ny = plane_normal[p, 1]
@@ -123,10 +131,17 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 vrx = vxi - gap * (wyi * nz - wzi * ny)
                 vry = vyi - gap * (wzi * nx - wxi * nz)
                 vrz = vzi - gap * (wxi * ny - wyi * nx)
-                cfx, cfy, cfz, mx, my, mz = contact_force(
-                    delta, (nx, ny, nz), (vrx, vry, vrz), (wxi, wyi, wzi), ri, mi, ri,
-                    pair_params[mat_i, plane_material[p]], plane_shear[i, p], plane_roll[i, p],
-                    dt_s)
+                mat_p = plane_material[p]
+                (cfx, cfy, cfz, mx, my, mz, plane_shear[i, p, 0], plane_shear[i, p, 1],
+                 plane_shear[i, p, 2], plane_roll[i, p, 0], plane_roll[i, p, 1],
+                 plane_roll[i, p, 2]) = contact_force_scalar(
+                    delta, nx, ny, nz, vrx, vry, vrz, wxi, wyi, wzi, ri, mi, ri,
+                    pair_params[mat_i, mat_p, PAIR_YOUNGS], pair_params[mat_i, mat_p, PAIR_SHEAR],
+                    pair_params[mat_i, mat_p, PAIR_GAMMA_N],
+                    pair_params[mat_i, mat_p, PAIR_GAMMA_T], pair_params[mat_i, mat_p, PAIR_MU_S],
+                    pair_params[mat_i, mat_p, PAIR_MU_R], pair_params[mat_i, mat_p, PAIR_CLAMP],
+                    plane_shear[i, p, 0], plane_shear[i, p, 1], plane_shear[i, p, 2],
+                    plane_roll[i, p, 0], plane_roll[i, p, 1], plane_roll[i, p, 2], dt_s)
                 fx += cfx
                 fy += cfy
                 fz += cfz
@@ -134,9 +149,8 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 ty += my - gap * (nz * cfx - nx * cfz)
                 tz += mz - gap * (nx * cfy - ny * cfx)
                 contacts += 1
-                ratio = delta / ri
-                if ratio > worst:
-                    worst = ratio
+                if delta > worst * ri:
+                    worst = delta / ri
         force_N[i, 0] = fx
         force_N[i, 1] = fy
         force_N[i, 2] = fz

@@ -21,6 +21,9 @@ indices) whose last axis is addressed with the ``PAIR_*`` column constants below
     on a grid of β (``solve_ivp``, rtol 1e-10) and e(β) is inverted by monotone interpolation.
 * ``PAIR_MU_S``: static (Coulomb) friction μs (eq. 4.11).
 * ``PAIR_MU_R``: rolling friction μr (eq. 4.16).
+* ``PAIR_GAMMA_N``, ``PAIR_GAMMA_T``: ``2 √(5/6) β √(2 E*)`` and ``2 √(5/6) β √(8 G*)``, so that
+  ``γ_n = PAIR_GAMMA_N √(√(R* δ) m*)`` (eq. 4.7, 4.8) and ``γ_t = PAIR_GAMMA_T √(√(R* δ) m*)``
+  (eq. 4.13 with S_t = 8 G* √(R* δ_n), the overlap of LIGGGHTS; eq. 4.14's δ_t is a misprint).
 * ``PAIR_CLAMP``: 1.0 where the total normal force is clamped at zero (no tensile force; ``exact``
   mode), 0.0 where the damping may pull (``tsuji`` mode, as LIGGGHTS with its default
   ``limitForce off``).  Without the clamp the eq. 4.9 β is in fact the exact continuous-time
@@ -48,7 +51,9 @@ PAIR_BETA = 2
 PAIR_MU_S = 3
 PAIR_MU_R = 4
 PAIR_CLAMP = 5
-N_PAIR_PARAMS = 6
+PAIR_GAMMA_N = 6
+PAIR_GAMMA_T = 7
+N_PAIR_PARAMS = 8
 
 RESTITUTION_MODES = ("exact", "tsuji")
 
@@ -149,6 +154,9 @@ def build_tables(
     params[:, :, PAIR_MU_S] = mu_s
     params[:, :, PAIR_MU_R] = mu_r
     params[:, :, PAIR_CLAMP] = 1.0 if restitution_mode == "exact" else 0.0
+    damping = 2.0 * math.sqrt(5.0 / 6.0) * beta
+    params[:, :, PAIR_GAMMA_N] = damping * np.sqrt(2.0 * params[:, :, PAIR_YOUNGS])
+    params[:, :, PAIR_GAMMA_T] = damping * np.sqrt(8.0 * params[:, :, PAIR_SHEAR])
     return ContactTables(names, youngs, poisson, density, restitution, mu_s, mu_r,
                          restitution_mode, params)
 
