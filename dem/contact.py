@@ -11,8 +11,8 @@ How callers build the inputs (LIGGGHTS ``hertz``/``mindlin``/``epsd2`` conventio
 * ``v_rel``: velocity of this particle's contact point minus the other body's contact point,
   ``v_i - v_j - (a_i ω_i + a_j ω_j) × n`` for two spheres with lever arms a = R - δ/2 (so that
   a_i + a_j = |x_i - x_j| and the pair exerts no net torque), ``v_i - a_i ω_i × n - v_wall(c)``
-  with a_i = R_i - δ for a wall moving with velocity ``v_wall(c) = v + Ω × (c - origin)`` at the
-  contact point ``c``.
+  with a_i = R_i (as LIGGGHTS) for a wall moving with velocity ``v_wall(c) = v + Ω × (c -
+  origin)`` at the contact point ``c``.
 * ``w_rel``: ``ω_i - ω_j`` (``ω_i - Ω`` for a wall).
 * The torque of the returned contact force about this particle's centre is ``-a_i n × F``; add
   the returned rolling torque to it.  For two spheres the other body receives ``-F``,

@@ -127,10 +127,10 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                         plane_shear[i, p, k] = 0.0
                         plane_roll[i, p, k] = 0.0
                     continue
-                # the contact point lies on the plane, at the arm `gap` from the centre
-                vrx = vxi - gap * (wyi * nz - wzi * ny)
-                vry = vyi - gap * (wzi * nx - wxi * nz)
-                vrz = vzi - gap * (wxi * ny - wyi * nx)
+                # lever arm R_i for walls, as LIGGGHTS and dem.mesh_contact
+                vrx = vxi - ri * (wyi * nz - wzi * ny)
+                vry = vyi - ri * (wzi * nx - wxi * nz)
+                vrz = vzi - ri * (wxi * ny - wyi * nx)
                 mat_p = plane_material[p]
                 (cfx, cfy, cfz, mx, my, mz, plane_shear[i, p, 0], plane_shear[i, p, 1],
                  plane_shear[i, p, 2], plane_roll[i, p, 0], plane_roll[i, p, 1],
@@ -145,9 +145,9 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 fx += cfx
                 fy += cfy
                 fz += cfz
-                tx += mx - gap * (ny * cfz - nz * cfy)
-                ty += my - gap * (nz * cfx - nx * cfz)
-                tz += mz - gap * (nx * cfy - ny * cfx)
+                tx += mx - ri * (ny * cfz - nz * cfy)
+                ty += my - ri * (nz * cfx - nx * cfz)
+                tz += mz - ri * (nx * cfy - ny * cfx)
                 contacts += 1
                 if delta > worst * ri:
                     worst = delta / ri
