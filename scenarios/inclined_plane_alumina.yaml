@@ -3,16 +3,17 @@ name: inclined_plane_alumina
 description: >
   Inclined-plane test of a 1 mm alumina sphere on an Al 6061-T6 plate (eq. 4.28, mu_s = tan theta
   at incipient sliding). As in figure 4.18 the sphere is glued to the particle plate, so it
-  slides without rolling (rolling friction 1 holds it up to tan theta = 1). The experiment tilts
-  gravity and bisects the angle; the measured mu_s should equal the input 0.2226.
-reference: "dissertation §4.3.1.5, eq. 4.28 (alumina: mu_s = 0.2226); properties table 4.28"
+  slides without rolling (rolling friction 1 holds it up to tan theta = 1). The particle has the
+  elastic values the DEM of §4.3.2 simulates (table 4.31); tan theta does not depend on them.
+  The experiment tilts gravity and bisects the angle; the measured mu_s should equal the input 0.2226.
+reference: "dissertation §4.3.1.5, eq. 4.28 (alumina: mu_s = 0.2226); particles as simulated, table 4.31"
 dem:
   gravity_mps2: [0.0, 0.0, -9.81]   # the plate at rest; the experiment tilts it
   dt_s: auto
   duration_s: 1.0e-3
   restitution_mode: exact
   materials:
-    alumina: {youngs_modulus_Pa: 3.750e+11, poisson_ratio: 0.27, density_kgm3: 3900.0}  # table 4.28: 370-380 GPa, 0.25-0.3, 3.8-3.98 g/cm^3 (mid-range)
+    alumina: {youngs_modulus_Pa: 1.0e+8, poisson_ratio: 0.35, density_kgm3: 3000.0}  # as simulated in §4.3.2 (table 4.31)
     al6061: {youngs_modulus_Pa: 6.89e+10, poisson_ratio: 0.33, density_kgm3: 2700.0}  # table 4.3
   pairs:
     # mu_s: §4.3.1.5 measurement; e: table 4.29 average; mu_r = 1: the glued sphere cannot roll

@@ -3,16 +3,17 @@ name: inclined_plane_ysz
 description: >
   Inclined-plane test of a 1 mm YSZ sphere on an Al 6061-T6 plate (eq. 4.28, mu_s = tan theta
   at incipient sliding). As in figure 4.18 the sphere is glued to the particle plate, so it
-  slides without rolling (rolling friction 1 holds it up to tan theta = 1). The experiment tilts
-  gravity and bisects the angle; the measured mu_s should equal the input 0.154.
-reference: "dissertation §4.3.1.5, eq. 4.28 (YSZ: mu_s = 0.154); properties table 4.28"
+  slides without rolling (rolling friction 1 holds it up to tan theta = 1). The particle has the
+  elastic values the DEM of §4.3.2 simulates (table 4.31); tan theta does not depend on them.
+  The experiment tilts gravity and bisects the angle; the measured mu_s should equal the input 0.154.
+reference: "dissertation §4.3.1.5, eq. 4.28 (YSZ: mu_s = 0.154); particles as simulated, table 4.31"
 dem:
   gravity_mps2: [0.0, 0.0, -9.81]   # the plate at rest; the experiment tilts it
   dt_s: auto
   duration_s: 1.0e-3
   restitution_mode: exact
   materials:
-    ysz: {youngs_modulus_Pa: 2.050e+11, poisson_ratio: 0.3, density_kgm3: 6000.0}  # table 4.28: 200-210 GPa, 0.25-0.3, 5.85-6.1 g/cm^3 (mid-range)
+    ysz: {youngs_modulus_Pa: 1.0e+8, poisson_ratio: 0.35, density_kgm3: 3000.0}  # as simulated in §4.3.2 (table 4.31)
     al6061: {youngs_modulus_Pa: 6.89e+10, poisson_ratio: 0.33, density_kgm3: 2700.0}  # table 4.3
   pairs:
     # mu_s: §4.3.1.5 measurement; e: table 4.29 average; mu_r = 1: the glued sphere cannot roll
