@@ -37,15 +37,22 @@ def main() -> None:
     grid = np.stack(np.meshgrid(*[np.arange(side)] * 3, indexing="ij"), -1).reshape(-1, 3)
     x = (grid[: args.particles] * 2.0 * radius + rng.uniform(-5e-5, 5e-5, (args.particles, 3)))
     x -= [side * radius, side * radius, side * 2.0 * radius]  # top surface at z = 0
+    # The cutters have already bored their way in: no particle inside their swept cylinders.
+    outer = 0.0065
+    axes = np.array([[-0.005, 0.0], [0.005, 0.0]])
+    inside = np.zeros(len(x), bool)
+    for axis in axes:
+        inside |= (np.hypot(*(x[:, :2] - axis).T) < outer + radius) & (x[:, 2] > -0.008)
+    x = x[~inside]
     n = len(x)
     cutter = dual_rasp_cutter()
     walls = [MeshWall.from_trimesh(name, cutter, 1, reach_m=radius) for name in ("left", "right")]
     meshes = MeshSet(walls)
     omega = args.rpm * 2 * math.pi / 60
-    # Axes along -z, 10 mm apart, plunged 8 mm into the block, counter-rotating, at 2 mm/s.
+    # Axes along -z, 10 mm apart, tips 8 mm into the block, counter-rotating, plunging 2 mm/s.
     flip = [0.0, 1.0, 0.0, 0.0]  # 180 degrees about x: cutter axis +z -> -z
-    meshes.set_motion("left", [-0.005, 0, 0.022], flip, [0, 0, -0.002], [0, 0, omega])
-    meshes.set_motion("right", [0.005, 0, 0.022], flip, [0, 0, -0.002], [0, 0, -omega])
+    meshes.set_motion("left", [-0.005, 0, 0.022 + 1e-4], flip, [0, 0, -0.002], [0, 0, omega])
+    meshes.set_motion("right", [0.005, 0, 0.022 + 1e-4], flip, [0, 0, -0.002], [0, 0, -omega])
     v, w = np.zeros((n, 3)), np.zeros((n, 3))
     r, m = np.full(n, radius), np.full(n, 6000.0 * 4 / 3 * math.pi * radius**3)
     mat, active = np.zeros(n, np.int32), np.ones(n, bool)

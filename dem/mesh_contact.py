@@ -202,12 +202,20 @@ def mesh_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                                                + rotation[m, a, 1] * center_b[m, 1]
                                                + rotation[m, a, 2] * center_b[m, 2])
     n_chunks = (n + CHUNK - 1) // CHUNK
+    # Work space of every chunk, allocated once per call (an allocation per chunk costs more
+    # than culling its particles).
+    cand_face = np.empty((n_chunks, max_bin), dtype=np.int64)
+    cand_q = np.empty((n_chunks, max_bin, 3))
+    cand_d2 = np.empty((n_chunks, max_bin))
+    cand_feature = np.empty((n_chunks, max_bin), dtype=np.int64)
+    keep = np.empty((n_chunks, max_bin), dtype=np.bool_)
+    claimed = np.empty((n_chunks, N_SLOTS), dtype=np.bool_)
+    new_slot = np.empty((n_chunks, 3, N_SLOTS, 3))
+    spring = np.empty((n_chunks, 2, 3))
     for c in prange(n_chunks):
-        scratch = (np.empty(max_bin, dtype=np.int64), np.empty((max_bin, 3)), np.empty(max_bin),
-                   np.empty(max_bin, dtype=np.int64), np.empty(max_bin, dtype=np.bool_))
-        slots = (np.empty(N_SLOTS, dtype=np.bool_), np.empty((N_SLOTS, 3)),
-                 np.empty((N_SLOTS, 3)), np.empty((N_SLOTS, 3)))
-        springs = (np.empty(3), np.empty(3))
+        scratch = (cand_face[c], cand_q[c], cand_d2[c], cand_feature[c], keep[c])
+        slots = (claimed[c], new_slot[c, 0], new_slot[c, 1], new_slot[c, 2])
+        springs = (spring[c, 0], spring[c, 1])
         partial[c, :, :] = 0.0
         for i in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
             if not active[i]:
@@ -216,14 +224,16 @@ def mesh_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                 # Cull by the bounding sphere, then by the bin of the centre in the mesh frame
                 # (x_b = Rᵀ (x - origin)): written out here, as a call per particle costs more
                 # in reference counting than the test itself.
-                px = position_m[i, 0] - position[m, 0]
-                py = position_m[i, 1] - position[m, 1]
-                pz = position_m[i, 2] - position[m, 2]
                 dx = position_m[i, 0] - center_w[m, 0]
                 dy = position_m[i, 1] - center_w[m, 1]
                 dz = position_m[i, 2] - center_w[m, 2]
                 cell = -1
-                if dx * dx + dy * dy + dz * dz <= (bound_radius[m] + radius_m[i]) ** 2:
+                bx = by = bz = 0.0
+                reach = bound_radius[m] + radius_m[i]
+                if dx * dx + dy * dy + dz * dz <= reach * reach:
+                    px = position_m[i, 0] - position[m, 0]
+                    py = position_m[i, 1] - position[m, 1]
+                    pz = position_m[i, 2] - position[m, 2]
                     bx = rotation[m, 0, 0] * px + rotation[m, 1, 0] * py + rotation[m, 2, 0] * pz
                     by = rotation[m, 0, 1] * px + rotation[m, 1, 1] * py + rotation[m, 2, 1] * pz
                     bz = rotation[m, 0, 2] * px + rotation[m, 1, 2] * py + rotation[m, 2, 2] * pz
