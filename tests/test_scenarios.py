@@ -17,17 +17,24 @@ from twin.scenario import NotAvailable, library, load_raw, scale_scenario, valid
 FILES = library()
 SMOKE_SCALE = "0.001"  # a 187,500-particle bed becomes ~190 particles
 SMOKE_DURATION_S = 2e-3  # longer runs are cut to this (a drop test's bounce takes 0.3 ms)
+SMOKE_SETTLE_S = 0.02  # beds settle at most this long (a loose bed is fine for a smoke run)
 
 
 def _smoke(raw: dict) -> dict:
     """A scenario shrunk in time for the smoke run (--scale shrinks it in particles): durations
-    cut to SMOKE_DURATION_S; a sweep keeps two values of its first set (and no factorial)."""
+    cut to SMOKE_DURATION_S, bed settling to SMOKE_SETTLE_S, an inclined-plane experiment to a
+    1 degree bracket; a sweep keeps two values of its first set (and no factorial)."""
     for key in ("dem", "twin"):
         block = raw.get(key)
         if isinstance(block, dict):
             duration = block.get("duration_s")
             if duration is None or duration > SMOKE_DURATION_S:
                 block["duration_s"] = SMOKE_DURATION_S
+            bed = (block.get("particles") or {}).get("bed")
+            if isinstance(bed, dict):
+                bed["max_settle_s"] = SMOKE_SETTLE_S
+    if isinstance(raw.get("experiment"), dict) and raw["experiment"]["type"] == "inclined_plane":
+        raw["experiment"]["tolerance_deg"] = 1.0
     sweep = raw.get("sweep")
     if raw["kind"] == "sweep":
         _smoke(sweep["base"])

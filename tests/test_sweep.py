@@ -237,3 +237,25 @@ def test_parameter_expressions_move_several_fields():
     assert points[1].overrides == {"w.0.y": pytest.approx(0.0095), "w.1.y": pytest.approx(-0.0095)}
     with pytest.raises(Exception, match="exactly one of field, set"):
         load(SweepConfig, {"base": base, "one_at_a_time": [{**gap, "field": "w.0.y"}]}, "sweep")
+
+
+def test_sweep_on_an_existing_scheduler(tmp_path, cluster_client, capsys):
+    from twin import cli
+
+    base = load_raw("mistral_enceladus_3leg")
+    del base["sweep"]
+    import yaml
+
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump({
+        "kind": "sweep", "name": "on_scheduler", "reference": "fig. 2.23",
+        "sweep": {"base": base, "factorial": [
+            {"field": "lander.footpad_mu", "values": [0.5, 1.0]},
+            {"field": "lander.mass_kg", "values": [300.0, 500.0]}]}}))
+    address = cluster_client.scheduler.address
+    status = cli.main(["sweep", str(tmp_path / "s.yaml"), "--scheduler", address,
+                       "--out", str(tmp_path / "out")])
+    assert status == 0, capsys.readouterr().err
+    # full factorial 2 x 2; (0.5, 500) is the base itself -> 4 unique points, one the baseline
+    summary = json.loads((tmp_path / "out" / "sweep.json").read_text())
+    assert summary["points"] == 4 and summary["finished"] == 4
+    assert "4 of 4 points finished" in capsys.readouterr().out

@@ -194,15 +194,17 @@ def run_sweep(
     log.info("%s: %d unique points, %d already finished", scenario.name, len(points), len(done))
     errors: dict[str, str] = {}
     if todo:
-        owned = None
-        if client is None:
-            client, owned = _client(scheduler, config.workers)
+        own_client = client is None
+        cluster = None
+        if own_client:
+            client, cluster = _client(scheduler, config.workers)
         try:
             errors = _execute(client, config, out, todo, done, scale, point_function)
         finally:
-            if owned is not None:
+            if own_client:
                 client.close()
-                owned.close()
+            if cluster is not None:
+                cluster.close()
     tables = write_tables(config, points, done, out)
     summary = {"name": scenario.name, "points": len(points), "finished": len(done),
                "failed": len(errors), "errors": errors, "tables": [str(t) for t in tables]}
