@@ -76,7 +76,9 @@ def run_bench(particles: int = 20_000, threads: int = 1, steps: int = 200,
 
     Returns:
         JSON-ready dict: particles, threads, steps, wall_s (stepping only, after warm-up),
-        particle_steps_per_s, warmup_s, neighbour_rebuilds, dt_s, bed ("lattice" or the file).
+        particle_steps_per_s, cpu_s (process CPU time of the stepping), particle_steps_per_cpu_s
+        (the rate of one fully busy core, less sensitive to other jobs than wall_s), warmup_s,
+        neighbour_rebuilds, dt_s, bed ("lattice" or the file).
     """
     if bed_file is not None:
         with np.load(bed_file) as data:
@@ -89,12 +91,14 @@ def run_bench(particles: int = 20_000, threads: int = 1, steps: int = 200,
     sim.step(5)
     warmup_s = time.perf_counter() - started
     rebuilds = sim.neighbours.rebuilds
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     sim.step(int(steps))
     wall_s = time.perf_counter() - started
+    cpu_s = time.process_time() - cpu_started
     return {
         "particles": sim.n_particles, "threads": int(threads), "steps": int(steps),
         "wall_s": wall_s, "particle_steps_per_s": sim.n_particles * int(steps) / wall_s,
+        "cpu_s": cpu_s, "particle_steps_per_cpu_s": sim.n_particles * int(steps) / cpu_s,
         "warmup_s": warmup_s, "neighbour_rebuilds": sim.neighbours.rebuilds - rebuilds,
         "dt_s": sim.dt_s, "bed": bed_file or "lattice",
     }

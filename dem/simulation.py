@@ -162,11 +162,14 @@ class Simulation:
         n, p = self.state.n, len(plane_mats)
         self.plane_shear = np.zeros((n, p, 3))
         self.plane_roll = np.zeros((n, p, 3))
-        particle_mats = np.unique(self.state.material_id)
-        wall_mats = set(plane_mats) | {m.material_id for m in self.meshes.values()}
-        partners = sorted(set(particle_mats.tolist()) | wall_mats)
-        self.tables.require_pairs([(int(a), int(b)) for a in particle_mats for b in partners],
-                                  f"{path}.pairs")
+        particle_mats, counts = np.unique(self.state.material_id, return_counts=True)
+        wall_mats = sorted(set(plane_mats) | {m.material_id for m in self.meshes.values()})
+        # pairs that can touch: two particles (a lone particle of a material never meets its
+        # own kind) and particle-wall
+        needed = [(int(a), int(b)) for a, ca in zip(particle_mats, counts)
+                  for b in particle_mats if a != b or ca > 1]
+        needed += [(int(a), int(b)) for a in particle_mats for b in wall_mats]
+        self.tables.require_pairs(needed, f"{path}.pairs")
 
     def _add_mesh_from_config(self, wall: MeshWallConfig, material_id: int, here: str) -> None:
         if (wall.file is None) == (wall.generator is None):

@@ -169,3 +169,62 @@ def test_run_dem_scenario_writes_frames_and_results(tmp_path):
     np.testing.assert_allclose(np.diff(t)[:-1], np.diff(t)[0])
     saved = json.loads((tmp_path / "results.json").read_text())
     assert saved["n_particles"] == 8 and sum(saved["status_counts"].values()) == 8
+
+
+ISSUE_EXAMPLE = """
+kind: dem
+dem:
+  gravity_mps2: [0, 0, -9.81]
+  dt_s: auto
+  duration_s: 0.0002
+  restitution_mode: exact
+  materials:
+    ysz: {youngs_modulus_Pa: 2.0e11, poisson_ratio: 0.3, density_kgm3: 6000}
+    al6061: {youngs_modulus_Pa: 6.89e10, poisson_ratio: 0.33, density_kgm3: 2700}
+  pairs:
+    - {materials: [ysz, al6061], restitution: 0.6424, static_friction: 0.154, rolling_friction: 0.005}
+  particles:
+    explicit:
+      - {material: ysz, radius_m: 0.0005, position_m: [0, 0, 0.00051], velocity_mps: [0, 0, -1], angular_velocity_radps: [0, 0, 0]}
+  walls:
+    - {type: plane, point_m: [0, 0, 0], normal: [0, 0, 1], material: al6061}
+output:
+  interval_s: 1.0e-6
+"""
+
+
+def test_issue_interface_example_runs_and_rebounds(tmp_path):
+    import yaml
+
+    raw = yaml.safe_load(ISSUE_EXAMPLE)
+    assert isinstance(raw["dem"]["materials"]["ysz"]["youngs_modulus_Pa"], str)  # PyYAML: "2.0e11"
+    run_dem_scenario(raw, tmp_path)
+    with np.load(tmp_path / "particles.npz") as npz:
+        v_end = npz["velocity_mps"][-1, 0, 2]
+    # exact mode at the auto step: the 1 m/s impact rebounds with e = 0.6424 (1 %); gravity
+    # over the 0.2 ms adds -2e-3 m/s
+    assert v_end == pytest.approx(0.6424 - 9.81 * 2e-4, rel=0.01)
+
+
+def test_mesh_wall_from_generator_and_file(tmp_path):
+    trimesh = pytest.importorskip("trimesh")
+    box = trimesh.creation.box(extents=(0.01, 0.01, 0.002))
+    box.export(tmp_path / "slab.stl")
+    for wall in ({"type": "mesh", "name": "slab", "file": str(tmp_path / "slab.stl"),
+                  "material": "al", "position_m": [0, 0, -0.001]},
+                 {"type": "mesh", "name": "cutter", "generator": "dual_rasp_cutter",
+                  "params": {"length_m": 0.01}, "material": "al",
+                  "position_m": [0.0, 0.0, -0.01]}):  # axis along z: lands on the end cap
+        raw = heap(n_side=1, layers=1)
+        raw["walls"] = [wall]
+        raw["particles"]["explicit"][0].update(position_m=[0, 0, 1.5 * R], velocity_mps=[0, 0, -0.5])
+        sim = Simulation.from_dict(raw)
+        assert sim.mesh_names == (wall["name"],)
+        sim.step(int(2e-3 / sim.dt_s))
+        assert sim.state.velocity_mps[0, 2] > 0  # bounced off the mesh
+        force, _ = sim.mesh_wrench(wall["name"])
+        assert force.shape == (3,)
+    raw["walls"][0]["generator"] = "no_such_part"
+    with pytest.raises(InputError) as error:
+        Simulation.from_dict(raw)
+    assert error.value.path == "dem.walls.0.generator"
