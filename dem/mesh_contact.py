@@ -216,7 +216,9 @@ def mesh_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
         scratch = (cand_face[c], cand_q[c], cand_d2[c], cand_feature[c], keep[c])
         slots = (claimed[c], new_slot[c, 0], new_slot[c, 1], new_slot[c, 2])
         springs = (spring[c, 0], spring[c, 1])
-        partial[c, :, :] = 0.0
+        for m in range(n_mesh):
+            for a in range(6):
+                partial[c, m, a] = 0.0
         for i in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
             if not active[i]:
                 continue

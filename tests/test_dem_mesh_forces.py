@@ -317,3 +317,39 @@ def test_history_is_kept_while_touching_and_cleared_after(pair_params):
     s.forces(pair_params, 1e-7)
     assert s.contacts()[0] == 0
     np.testing.assert_array_equal(s.meshes.history[2][0, 0], 0.0)
+
+
+def test_sphere_rolling_over_a_convex_edge_keeps_one_contact_and_its_spring(pair_params):
+    # The centre moves on a quarter circle around a box edge at constant overlap: the contact
+    # goes face -> edge -> face. The normal force stays the Hertz force of that overlap (no
+    # spike, no doubling where both faces are within reach) and the tangential spring is
+    # inherited from step to step (never reset to zero) although the face changes.
+    box = trimesh.creation.box(extents=(0.01, 0.01, 0.01))
+    wall = MeshWall.from_trimesh("box", box, AL, reach_m=RADIUS)
+    overlap = 1e-6
+    arm = RADIUS - overlap
+    s = _Spheres([wall], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    hertz = _plane_force(arm, np.zeros(3), pair_params[YSZ, AL], np.zeros(3), np.zeros(3),
+                         1e-7)[2]
+    edge = np.array([0.005, 0.0, 0.005])
+    springs = []
+    for angle in np.linspace(-0.3, 0.5 * np.pi + 0.3, 200):
+        normal = np.array([np.sin(angle), 0.0, np.cos(angle)])
+        if angle < 0:  # on the top face, before the edge
+            centre = edge + [arm * angle, 0.0, arm]
+            normal = np.array([0.0, 0.0, 1.0])
+        elif angle > 0.5 * np.pi:  # on the side face, after it
+            centre = edge + [arm, 0.0, -arm * (angle - 0.5 * np.pi)]
+            normal = np.array([1.0, 0.0, 0.0])
+        else:
+            centre = edge + arm * normal
+        s.x[0] = centre
+        s.v[0] = [0.0, 1e-3, 0.0]  # creeping along the edge: loads the spring below the cap
+        f, _, _ = s.forces(pair_params, 1e-7)
+        assert s.contacts()[0] == 1
+        # 1e-9: the normal force of dem.contact at this overlap (only tangential parts differ).
+        assert np.dot(f[0], normal) == pytest.approx(hertz, rel=1e-9)
+        springs.append(np.linalg.norm(s.meshes.history[2][0, 0]))
+    # The spring only grows (until the Coulomb cap holds it): a reset would show as a drop.
+    assert np.all(np.diff(springs) >= -1e-9 * max(springs))
+    assert springs[-1] > 10 * springs[0]
