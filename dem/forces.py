@@ -1,9 +1,12 @@
 """Force kernel: gravity, sphere–sphere and sphere–plane contacts of every active particle.
 
-Loops over particle i and writes only row i of the outputs (race free with ``parallel=True``);
-contacts come from the full neighbour list of :mod:`dem.neighbours` and are evaluated with the
-contact law of :mod:`dem.contact` (its scalar form: no array views in the hot loop).  Summation runs over j in increasing order, so results do not
-depend on the thread count or on when the list was rebuilt.
+Two passes, each looping over particle i and writing only row i (race free with
+``parallel=True``): the first evaluates the pairs (i, j > i) of the half neighbour list of
+:mod:`dem.neighbours` with the contact law of :mod:`dem.contact` (its scalar form: no array
+views in the hot loop), adds them to i and stores the reaction on j per pair; the second adds to
+each j the stored reactions of its pairs with lower i.  Every sum runs in a fixed order (pairs in
+increasing index, pairs out of contact skipped), so results do not depend on the thread count or
+on when the list was rebuilt.
 """
 
 import math
@@ -18,8 +21,9 @@ from dem.materials import (PAIR_CLAMP, PAIR_GAMMA_N, PAIR_GAMMA_T, PAIR_MU_R, PA
 @njit(cache=True, parallel=True)
 def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
                     material_id, active, gravity_mps2, neighbours, count, shear, roll,
-                    plane_point_m, plane_normal, plane_material, plane_shear, plane_roll,
-                    pair_params, dt_s, force_N, torque_Nm, contact_count, overlap_ratio):
+                    reverse_start, reverse_slot, pair_out, plane_point_m, plane_normal,
+                    plane_material, plane_shear, plane_roll, pair_params, dt_s, force_N,
+                    torque_Nm, contact_count, overlap_ratio):
     """Set force, torque, contact count and worst overlap ratio of every particle.
 
     Args:
@@ -27,7 +31,8 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
             half step of velocity Verlet).
         radius_m, mass_kg: [n]. material_id: [n] int. active: [n] bool (others get zeros).
         gravity_mps2: float64[3].
-        neighbours, count, shear, roll: the full neighbour list and its pair history.
+        neighbours, count, shear, roll, reverse_start, reverse_slot, pair_out: the half
+            neighbour list, its pair history, reverse index and per-pair reaction scratch.
         plane_point_m, plane_normal: [P, 3] a point on each plane and its unit normal (the side
             particles live on). plane_material: [P] int. plane_shear, plane_roll: [n, P, 3]
             history of each particle–plane contact.
@@ -72,6 +77,7 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                     for k in range(3):
                         shear[i, b, k] = 0.0
                         roll[i, b, k] = 0.0
+                    pair_out[i, b, 6] = 0.0
                     continue
                 dist = math.sqrt(dist2)
                 inv = 1.0 / dist
@@ -108,13 +114,24 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 fy += cfy
                 fz += cfz
                 # torque of the contact force about the centre: (-a_i n) x F
-                tx += mx - arm_i * (ny * cfz - nz * cfy)
-                ty += my - arm_i * (nz * cfx - nx * cfz)
-                tz += mz - arm_i * (nx * cfy - ny * cfx)
+                cx = ny * cfz - nz * cfy
+                cy = nz * cfx - nx * cfz
+                cz = nx * cfy - ny * cfx
+                tx += mx - arm_i * cx
+                ty += my - arm_i * cy
+                tz += mz - arm_i * cz
+                # reaction on j: -F at the arm a_j along n, and -M_roll
+                pair_out[i, b, 0] = -cfx
+                pair_out[i, b, 1] = -cfy
+                pair_out[i, b, 2] = -cfz
+                pair_out[i, b, 3] = -mx - arm_j * cx
+                pair_out[i, b, 4] = -my - arm_j * cy
+                pair_out[i, b, 5] = -mz - arm_j * cz
                 contacts += 1
-                smaller = min(ri, rj)
-                if delta > worst * smaller:  # divide only when the worst ratio grows
-                    worst = delta / smaller
+                ratio = delta / min(ri, rj)
+                pair_out[i, b, 6] = ratio
+                if ratio > worst:
+                    worst = ratio
             for p in range(n_planes):
                 nx = plane_normal[p, 0]
                 ny = plane_normal[p, 1]
@@ -151,6 +168,9 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 contacts += 1
                 if delta > worst * ri:
                     worst = delta / ri
+        else:
+            for b in range(count[i]):  # a particle that left: its pairs give no reaction
+                pair_out[i, b, 6] = 0.0
         force_N[i, 0] = fx
         force_N[i, 1] = fy
         force_N[i, 2] = fz
@@ -159,3 +179,37 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
         torque_Nm[i, 2] = tz
         contact_count[i] = contacts
         overlap_ratio[i] = worst
+    capacity = neighbours.shape[1]
+    for j in prange(n):
+        if not active[j]:
+            continue
+        fx = force_N[j, 0]
+        fy = force_N[j, 1]
+        fz = force_N[j, 2]
+        tx = torque_Nm[j, 0]
+        ty = torque_Nm[j, 1]
+        tz = torque_Nm[j, 2]
+        contacts = contact_count[j]
+        worst = overlap_ratio[j]
+        for k in range(reverse_start[j], reverse_start[j + 1]):
+            i = reverse_slot[k] // capacity
+            b = reverse_slot[k] - i * capacity
+            ratio = pair_out[i, b, 6]
+            if ratio > 0.0:
+                fx += pair_out[i, b, 0]
+                fy += pair_out[i, b, 1]
+                fz += pair_out[i, b, 2]
+                tx += pair_out[i, b, 3]
+                ty += pair_out[i, b, 4]
+                tz += pair_out[i, b, 5]
+                contacts += 1
+                if ratio > worst:
+                    worst = ratio
+        force_N[j, 0] = fx
+        force_N[j, 1] = fy
+        force_N[j, 2] = fz
+        torque_Nm[j, 0] = tx
+        torque_Nm[j, 1] = ty
+        torque_Nm[j, 2] = tz
+        contact_count[j] = contacts
+        overlap_ratio[j] = worst

@@ -1,9 +1,12 @@
-"""Full Verlet neighbour lists from linked cells, with per-pair contact history kept across rebuilds.
+"""Half Verlet neighbour lists from linked cells, with per-pair contact history kept across rebuilds.
 
-Each particle i owns row i of ``neighbours[n, capacity]`` (int32 indices j != i, sorted, the first
+Each particle i owns row i of ``neighbours[n, capacity]`` (int32 indices j > i, sorted, the first
 ``count[i]`` valid) and of the history arrays ``shear[n, capacity, 3]`` and ``roll[n, capacity,
-3]``.  Both (i, j) and (j, i) are listed, so a force kernel can loop over particle i and write only
-row i (race free with ``parallel=True``).  A pair is listed when its gap is below the skin
+3]``; each pair is evaluated once, from its lower index.  The reverse index (``reverse_start[n+1]``,
+``reverse_slot[P]``: flat slots i * capacity + b of the pairs whose second member is j, in
+increasing i) lets a second pass over j gather the reactions that the first pass wrote per pair
+(``pair_out[n, capacity, 7]``), so that both passes loop over a particle and write only its row
+(race free with ``parallel=True``, and the sums run in a fixed order).  A pair is listed when its gap is below the skin
 ``|x_i - x_j| < R_i + R_j + skin``; the list stays valid until some particle has moved more than
 skin/2 since the build (``max_displacement2``).  A rebuild remaps the history of every pair still
 listed by a merge of the old and new sorted rows; pairs no longer listed are more than a skin
@@ -114,7 +117,7 @@ def _fill_rows(position_m, radius_m, active, skin_m, lo, cell_m, dims, cell_star
                     c = (ax * dims[1] + ay) * dims[2] + az
                     for idx in range(cell_start[c], cell_start[c + 1]):
                         j = cell_particles[idx]
-                        if j == i:
+                        if j <= i:
                             continue
                         dx = position_m[i, 0] - position_m[j, 0]
                         dy = position_m[i, 1] - position_m[j, 1]
@@ -172,6 +175,26 @@ def _set_entries(neighbours, count, rows, cols, shear_in, roll_in, shear, roll):
 
 
 @njit(cache=True)
+def _reverse_index(neighbours, count):
+    """CSR of the slots i * capacity + b holding pair (i, j), grouped by j, i increasing."""
+    n, capacity = neighbours.shape
+    start = np.zeros(n + 1, np.int64)
+    for i in range(n):
+        for b in range(count[i]):
+            start[neighbours[i, b] + 1] += 1
+    for j in range(n):
+        start[j + 1] += start[j]
+    fill = start[:-1].copy()
+    slot = np.empty(start[n], np.int64)
+    for i in range(n):
+        for b in range(count[i]):
+            j = neighbours[i, b]
+            slot[fill[j]] = i * capacity + b
+            fill[j] += 1
+    return start, slot
+
+
+@njit(cache=True)
 def _row_max(count):
     worst = 0
     for i in range(count.shape[0]):
@@ -190,7 +213,7 @@ class NeighbourList:
         capacity: initial row capacity.
     """
 
-    def __init__(self, n: int, skin_m: float, max_radius_m: float, capacity: int = 16):
+    def __init__(self, n: int, skin_m: float, max_radius_m: float, capacity: int = 10):
         self.skin_m = float(skin_m)
         self.cell_m = 2.0 * float(max_radius_m) + self.skin_m
         self.max_cells = max(8 * n, 1024)
@@ -204,6 +227,9 @@ class NeighbourList:
         self.neighbours = np.zeros((n, self.capacity), np.int32)
         self.shear = np.zeros((n, self.capacity, 3))
         self.roll = np.zeros((n, self.capacity, 3))
+        self.pair_out = np.zeros((n, self.capacity, 7))
+        self.reverse_start = np.zeros(n + 1, np.int64)
+        self.reverse_slot = np.zeros(0, np.int64)
 
     def needs_rebuild(self, position_m: np.ndarray, active: np.ndarray) -> bool:
         """True once some active particle moved more than skin/2 since the last build."""
@@ -226,11 +252,14 @@ class NeighbourList:
         roll = np.empty((n, self.capacity, 3))
         _remap_history(*old, neighbours, count, shear, roll)
         self.neighbours, self.count, self.shear, self.roll = neighbours, count, shear, roll
+        if self.pair_out.shape[1] != self.capacity:
+            self.pair_out = np.zeros((n, self.capacity, 7))
+        self.reverse_start, self.reverse_slot = _reverse_index(neighbours, count)
         self.reference_m[:] = position_m
         self.rebuilds += 1
 
     def history_entries(self):
-        """Directed entries with a non-zero history: (rows[K], cols[K], shear[K,3], roll[K,3])."""
+        """Pairs (i < j) with a non-zero history: (rows[K], cols[K], shear[K,3], roll[K,3])."""
         slot = np.arange(self.capacity)[None, :] < self.count[:, None]
         nonzero = slot & (np.any(self.shear != 0, axis=2) | np.any(self.roll != 0, axis=2))
         rows, slots = np.nonzero(nonzero)

@@ -315,7 +315,8 @@ class Simulation:
         particle_forces(s.position_m, s.velocity_mps, s.angular_velocity_radps, s.radius_m,
                         s.mass_kg, s.material_id, self.active,
                         np.asarray(self.config.gravity_mps2, dtype=np.float64), nl.neighbours,
-                        nl.count, nl.shear, nl.roll, self.plane_point_m, self.plane_normal,
+                        nl.count, nl.shear, nl.roll, nl.reverse_start, nl.reverse_slot,
+                        nl.pair_out, self.plane_point_m, self.plane_normal,
                         self.plane_material, self.plane_shear, self.plane_roll,
                         self.tables.pair_params, dt_s, s.force_N, s.torque_Nm, s.contact_count,
                         self.overlap_ratio)
@@ -356,7 +357,8 @@ class Simulation:
                 n_steps, resume, s.position_m, s.velocity_mps, s.angular_velocity_radps,
                 s.radius_m, s.mass_kg, s.inertia_kgm2, s.material_id, self.active, s.status,
                 s.region_id, s.contact_count, s.force_N, s.torque_Nm, self.overlap_ratio,
-                gravity, nl.neighbours, nl.count, nl.shear, nl.roll, nl.reference_m,
+                gravity, nl.neighbours, nl.count, nl.shear, nl.roll, nl.reverse_start,
+                nl.reverse_slot, nl.pair_out, nl.reference_m,
                 (0.5 * nl.skin_m) ** 2, self.plane_point_m, self.plane_normal,
                 self.plane_material, self.plane_shear, self.plane_roll, self.tables.pair_params,
                 self.domain_m, self.region_m, self.config.blowup_overlap_ratio, self.dt_s)

@@ -16,8 +16,9 @@ BLOWUP_OVERLAP = 3
 def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_velocity_radps,
               radius_m, mass_kg, inertia_kgm2, material_id, active, status, region_id,
               contact_count, force_N, torque_Nm, overlap_ratio, gravity_mps2, neighbours, count,
-              shear, roll, reference_m, half_skin2, plane_point_m, plane_normal, plane_material,
-              plane_shear, plane_roll, pair_params, domain_m, region_m, max_overlap_ratio, dt_s):
+              shear, roll, reverse_start, reverse_slot, pair_out, reference_m, half_skin2,
+              plane_point_m, plane_normal, plane_material, plane_shear, plane_roll, pair_params,
+              domain_m, region_m, max_overlap_ratio, dt_s):
     """Advance up to `n_steps` steps; stop early when the neighbour list must be rebuilt.
 
     Returns:
@@ -33,8 +34,8 @@ def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_vel
                 return s, NEED_REBUILD, -1
         particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
                         material_id, active, gravity_mps2, neighbours, count, shear, roll,
-                        plane_point_m, plane_normal, plane_material, plane_shear, plane_roll,
-                        pair_params, dt_s, force_N, torque_Nm, contact_count, overlap_ratio)
+                        reverse_start, reverse_slot, pair_out, plane_point_m, plane_normal,
+                        plane_material, plane_shear, plane_roll, pair_params, dt_s, force_N, torque_Nm, contact_count, overlap_ratio)
         kick_status(position_m, velocity_mps, angular_velocity_radps, force_N, torque_Nm,
                     mass_kg, inertia_kgm2, active, contact_count, status, region_id, domain_m,
                     region_m, dt_s)

@@ -30,12 +30,16 @@ def test_list_equals_brute_force_including_inactive_particles():
     nl = NeighbourList(len(radius), skin, radius.max())
     nl.build(position, radius, active)
     np.testing.assert_array_equal(nl.pairs(), brute_force_pairs(position, radius, skin, active))
-    # every row is sorted and both directions are listed
+    # every row is sorted, holds only j > i, and the reverse index finds every pair from j
     for i in range(len(radius)):
         row = nl.neighbours[i, : nl.count[i]]
-        assert np.all(np.diff(row) > 0)
-        for j in row:
-            assert i in nl.neighbours[j, : nl.count[j]]
+        assert np.all(np.diff(row) > 0) and np.all(row > i)
+    for j in range(len(radius)):
+        slots = nl.reverse_slot[nl.reverse_start[j]: nl.reverse_start[j + 1]]
+        rows, b = np.divmod(slots, nl.capacity)
+        np.testing.assert_array_equal(nl.neighbours[rows, b], j)
+        np.testing.assert_array_equal(rows, np.sort(rows))
+    assert nl.reverse_start[-1] == len(nl.pairs())
 
 
 def test_overflow_grows_capacity_and_replays():
