@@ -177,3 +177,16 @@ def test_schema_documents_every_key(kind, key, capsys):
     assert cli.main(["schema", kind]) == 0
     rows = {line.split()[0]: line for line in capsys.readouterr().out.splitlines()}
     assert key in rows and len(rows[key].split()) > 2  # type and documentation follow the key
+
+
+def test_bench_dem_json():
+    done = _twin("bench", "dem", "--particles", "500", "--steps", "5", "--json")
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert {"particles", "threads", "steps", "wall_s", "particle_steps_per_s"} <= set(result)
+    assert result["particles"] == 500 and result["steps"] == 5
+
+
+def test_bench_dem_missing_bed_file():
+    done = _twin("bench", "dem", "--bed", "/nonexistent/bed.npz")
+    assert done.returncode == 2 and "--bed: /nonexistent/bed.npz: no such file" in done.stderr

@@ -121,3 +121,41 @@ def test_poll_after_stop_request_saves_then_raises(tmp_path):
     with pytest.raises(Interrupted):
         ck.poll(0.2, 2, lambda: ({"a": np.ones(2)}, {}))
     assert Checkpointer(tmp_path).load().meta["step"] == 2
+
+
+# --- the real thing: `twin run` of a DEM scenario killed mid-way, then `twin run --resume` ------
+
+TIMING_KEYS = {"wall_s", "wall_time_s", "coupling_wall_time_s"}  # differ run to run
+
+
+def _twin(*args: str, **popen) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "twin.cli", *args], stderr=subprocess.PIPE,
+                            text=True, **popen)
+
+
+def _figures(run_dir: Path) -> dict:
+    return {k: v for k, v in _results(run_dir).items() if k not in TIMING_KEYS}
+
+
+def test_dem_run_killed_then_resumed_equals_clean_run(tmp_path):
+    from twin.runners import resumable
+    from twin.scenario import NotAvailable
+
+    try:
+        if not resumable("dem"):
+            pytest.skip("dem.output.run_dem_scenario takes no checkpointer yet")
+    except (NotAvailable, LookupError) as exc:
+        pytest.skip(str(exc))
+    args = ["drop_ysz_150mm", "--set", "dem.duration_s=1.5e-3", "--set", "output.interval_s=1e-5",
+            "--checkpoint-every", "1e-4", "--no-progress"]
+    clean, killed = tmp_path / "clean", tmp_path / "killed"
+    assert _twin("run", *args, "--out", str(clean)).wait(timeout=600) == 0
+    process = _twin("run", *args, "--out", str(killed))
+    _wait_for(killed / "checkpoint" / "checkpoint.npz", timeout_s=600)
+    process.send_signal(signal.SIGKILL)
+    process.wait(timeout=60)
+    if (killed / "results.json").exists():
+        pytest.skip("the run finished before it could be killed")
+    resumed = _twin("run", "--resume", str(killed))
+    assert resumed.wait(timeout=600) == 0, resumed.stderr.read()
+    assert _figures(killed) == _figures(clean)

@@ -75,9 +75,9 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="benchmarks (particle-steps per second)")
     bench = p.add_subparsers(dest="target", required=True, metavar="TARGET")
     b = bench.add_parser("dem", help="DEM solver throughput on a settled bed")
-    b.add_argument("--particles", type=int, default=20000)
-    b.add_argument("--threads", type=int, default=1)
-    b.add_argument("--steps", type=int, default=2000)
+    b.add_argument("--particles", type=int, default=20000, help="lattice bed size")
+    b.add_argument("--threads", type=int, default=1, help="numba threads")
+    b.add_argument("--steps", type=int, default=200, help="steps timed after the warm-up")
     b.add_argument("--bed", type=Path, help="start from this configuration (.npz)")
     b.add_argument("--json", action="store_true", help="print a JSON object")
     return parser
@@ -201,8 +201,10 @@ def cmd_bench(args) -> int:
         from dem.bench import run_bench
     except ModuleNotFoundError as exc:
         raise scenarios.NotAvailable("dem", f"dem.bench ({exc.name})") from None
+    if args.bed is not None and not args.bed.is_file():
+        raise InputError("--bed", f"{args.bed}: no such file")
     result = run_bench(particles=args.particles, threads=args.threads, steps=args.steps,
-                       bed=args.bed)
+                       bed_file=None if args.bed is None else str(args.bed))
     if args.json:
         print(json.dumps(result, indent=2))
     else:
