@@ -75,7 +75,8 @@ def arm():
 
 
 def plan_for(model, phases):
-    return MotionPlan(model, load(list[Phase], phases, "twin.motions"), initial_qpos=model.key_qpos[0])
+    initial = model.key_qpos[0] if model.nkey else None
+    return MotionPlan(model, load(list[Phase], phases, "twin.motions"), initial_qpos=initial)
 
 
 def test_non_integer_substep_ratio_is_refused_with_both_values():
@@ -253,3 +254,94 @@ def test_twin_run_records_time_series(tmp_path):
     raw["twin"]["effects"]["disturbances"]["phases"] = {"digging": TABLE_4_41["deposit"]}
     with pytest.raises(InputError, match="no motion phase named 'digging'"):
         run_twin_scenario(raw, tmp_path)
+
+
+CUTTER_PASS_XML = """
+<mujoco>
+  <compiler angle="radian"/>
+  <option integrator="implicitfast" timestep="1e-4" gravity="0 0 0"/>
+  <worldbody>
+    <body name="cutter_link" pos="-0.009 0 0">
+      <joint name="feed_joint" type="slide" axis="1 0 0"/>
+      <joint name="cutter_joint" axis="0 0 1"/>
+      <geom name="cutter" type="cylinder" pos="0 0 0.015" size="0.0035 0.015" mass="0.01"/>
+    </body>
+  </worldbody>
+  <actuator>
+    <position name="feed" joint="feed_joint" kp="1"/>
+    <position name="cutter" joint="cutter_joint" kp="1"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def cutter_pass_dem(positions):
+    return {
+        "gravity_mps2": [0.0, 0.0, 0.0], "dt_s": 2e-6,
+        "materials": {
+            "ysz": {"youngs_modulus_Pa": 1e8, "poisson_ratio": 0.35, "density_kgm3": 3000},
+            "al6061": {"youngs_modulus_Pa": 6.89e10, "poisson_ratio": 0.33, "density_kgm3": 2700}},
+        "pairs": [  # table 4.32 (YSZ)
+            {"materials": ["ysz", "ysz"], "restitution": 0.5, "static_friction": 0.5,
+             "rolling_friction": 0.005},
+            {"materials": ["ysz", "al6061"], "restitution": 0.6424, "static_friction": 0.154,
+             "rolling_friction": 0.005}],
+        "particles": {"explicit": [{"material": "ysz", "radius_m": 5e-4, "position_m": list(p)}
+                                   for p in positions]},
+    }
+
+
+def coupled_cutter(positions, duration_s):
+    """Cutter spinning at 2000 RPM fed 18 mm along x through `positions`; returns the pieces."""
+    from dem import geometry
+    from dem.simulation import Simulation
+
+    sim = Simulation.from_dict(cutter_pass_dem(positions))
+    mesh = geometry.dual_rasp_cutter()
+    sim.add_mesh("cutter", mesh.vertices, mesh.faces, "al6061")
+    model = mujoco.MjModel.from_xml_string(CUTTER_PASS_XML)
+    data = mujoco.MjData(model)
+    plan = plan_for(model, [
+        {"type": "spin", "name": "spin", "joint": "cutter", "speed_rpm": 2000,
+         "duration_s": duration_s, "ramp_s": 0.0, "start_s": 0.0},
+        {"type": "translate", "name": "pass", "joint": "feed", "distance_m": 0.018,
+         "speed_mps": 0.3, "ramp_s": 0.005, "start_s": 0.0}])
+    cfg = load(CouplingConfig, {"bodies": [{"mesh": "cutter", "body": "cutter_link"}]})
+    coupler = Coupler(model, data, cfg, ServoDrive(model, data, plan, cfg), sim)
+    return sim, model, data, coupler
+
+
+def test_cutter_pass_conserves_momentum_between_particles_and_tool():
+    rng = np.random.default_rng(0)
+    points = []
+    while len(points) < 16:
+        p = rng.uniform([-0.002, -0.004, 0.004], [0.004, 0.004, 0.026])
+        if all(np.linalg.norm(p - q) > 1.2e-3 for q in points):
+            points.append(p)
+    sim, model, data, coupler = coupled_cutter(points, 0.08)
+    momentum_0 = (sim.state.mass_kg[:, None] * sim.state.velocity_mps).sum(axis=0)
+    for _ in range(800):  # 0.08 s: the cutter passes through and leaves the cloud behind
+        coupler.step()
+    assert np.all(coupler.wrench == 0.0), "the pass must end out of contact"
+    momentum = (sim.state.mass_kg[:, None] * sim.state.velocity_mps).sum(axis=0)
+    received = momentum - momentum_0
+    applied = coupler.applied_impulse_Ns
+    # Zero gravity, no other walls: the particles' momentum changes only through the cutter.
+    # 1 % (the issue's bound); the averaged wrench and velocity Verlet differ only by the
+    # half-kicks at the ends of the pass, which are out of contact.
+    assert np.linalg.norm(received) > 1e-7  # the pass did hit particles
+    np.testing.assert_allclose(received, -applied, rtol=0, atol=0.01 * np.linalg.norm(received))
+
+
+def test_run_with_untouched_particles_equals_plain_mujoco_bit_for_bit():
+    sim, model, data, coupler = coupled_cutter([[0.2, 0.2, 0.2]], 0.01)
+    plain_model = mujoco.MjModel.from_xml_string(CUTTER_PASS_XML)
+    plain = mujoco.MjData(plain_model)
+    drive = coupler.drive
+    ServoDrive(plain_model, plain, drive.plan, coupler.config)
+    for _ in range(100):
+        coupler.step()
+        drive.apply(plain_model, plain, plain.time)
+        mujoco.mj_step(plain_model, plain)
+    assert sim.time_s == pytest.approx(data.time, rel=1e-12)
+    assert np.array_equal(data.qpos, plain.qpos) and np.array_equal(data.qvel, plain.qvel)
