@@ -56,3 +56,9 @@ dem:
   domain: {min_m: [-0.2, -0.2, -0.01], max_m: [0.2, 0.2, 0.4]}
 output:
   interval_s: 0.1
+analysis:
+  flow:                             # §4.3.1.2: the thrown particles above the bed, ahead of the cutters
+    volume: {type: box, min_m: [0.0, -0.04, 0.035], max_m: [0.08, 0.04, 0.12]}
+    forward: [1.0, 0.0, 0.0]        # teeth leave the gap moving forward (+x) and up
+    up: [0.0, 0.0, 1.0]
+    start_s: 0.0

@@ -149,3 +149,46 @@ def test_scale_multiplies_bed_scale_only():
     assert scale_scenario(explicit, 0.1) == explicit
     with pytest.raises(InputError, match="--scale"):
         scale_scenario(raw, 1.5)
+
+
+def test_flow_analysis_pools_particles_in_the_control_volume(tmp_path):
+    import numpy as np
+
+    from dem.schema import load
+    from twin.analysis import AnalysisConfig, analyse
+
+    # 2 frames x 3 particles; particle 2 is outside the box; frame 0 is before start_s
+    position = np.array([[[0.5, 0, 0], [0.5, 0, 0], [5, 0, 0]]] * 2, dtype=float)
+    velocity = np.array([[[9, 0, 0], [9, 0, 0], [9, 0, 0]],
+                         [[1, 0, 1], [2, 0, 0], [7, 0, 0]]], dtype=float)
+    np.savez(tmp_path / "particles.npz", t_s=np.array([0.0, 1.0]), position_m=position,
+             velocity_mps=velocity)
+    config = load(AnalysisConfig, {"flow": {"volume": {"type": "box", "min_m": [0, -1, -1],
+                                                         "max_m": [1, 1, 1]}, "start_s": 0.5}})
+    flow = analyse(config, tmp_path)["flow"]
+    assert flow["speed_mps"]["count"] == 2
+    assert flow["speed_mps"]["mean"] == pytest.approx((2**0.5 + 2) / 2, rel=1e-12)
+    # elevation = atan2(v·up, v·forward): 45 deg and 0 deg
+    assert sorted([flow["elevation_deg"]["p25"], flow["elevation_deg"]["p75"]]) == \
+        pytest.approx([11.25, 33.75])  # linear interpolation between 0 and 45
+
+
+def test_drop_test_experiment_reads_the_rebound(tmp_path):
+    import numpy as np
+
+    from twin.experiment import measure
+
+    raw = load_raw("drop_ysz_150mm")
+    scenario = validate(raw)
+    # a sampled bounce: falls at 1.7 m/s, touches (z < r), leaves at 1.1 m/s
+    z = np.array([0.6, 0.52, 0.49, 0.48, 0.49, 0.51, 0.55]) * 1e-3
+    vz = np.array([-1.7, -1.7, -1.2, 0.0, 0.8, 1.1, 1.1])
+    position = np.zeros((7, 1, 3))
+    position[:, 0, 2] = z
+    velocity = np.zeros((7, 1, 3))
+    velocity[:, 0, 2] = vz
+    np.savez(tmp_path / "particles.npz", t_s=np.arange(7.0), position_m=position,
+             velocity_mps=velocity)
+    figures = measure(scenario.blocks["experiment"], scenario.blocks["dem"], tmp_path)
+    assert figures["restitution_realised"] == pytest.approx(1.1 / 1.7)
+    assert figures["restitution_input"] == 0.6612

@@ -45,7 +45,8 @@ def runner(kind: str) -> Callable:
 
 def run_dem(scenario: Scenario, out_dir: Path, seed: int, progress: Progress,
             checkpointer: Checkpointer | None) -> dict:
-    """A ``kind: dem`` run (:func:`dem.output.run_dem_scenario`) and its ``experiment:``, if any."""
+    """A ``kind: dem`` run (:func:`dem.output.run_dem_scenario`), then its ``analysis:`` and
+    ``experiment:`` blocks, if any, on the saved frames."""
     try:
         run_dem_scenario = _import("dem.output:run_dem_scenario")
     except LookupError as exc:
@@ -59,6 +60,9 @@ def run_dem(scenario: Scenario, out_dir: Path, seed: int, progress: Progress,
     available = {"raw_scenario": scenario.raw, "out_dir": out_dir, "seed": seed,
                  "progress": steps_done, "checkpointer": checkpointer}  # given if it takes them
     results = run_dem_scenario(**_accepted(run_dem_scenario, available)) or {}
+    from twin.analysis import analyse
+
+    results = {**results, **analyse(scenario.blocks.get("analysis"), out_dir)}
     test = scenario.blocks.get("experiment")
     if test is not None:
         from twin.experiment import measure

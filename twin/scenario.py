@@ -36,7 +36,8 @@ KINDS = ("mistral", "dem", "twin", "sweep")
 #: optional block is its defaults (None if it has required keys or is a union).
 KIND_BLOCKS: dict[str, dict[str, tuple[str, bool]]] = {
     "dem": {"dem": ("dem.config:DemConfig", True), "output": ("dem.config:OutputConfig", False),
-            "experiment": ("twin.experiment:Experiment", False)},
+            "experiment": ("twin.experiment:Experiment", False),
+            "analysis": ("twin.analysis:AnalysisConfig", False)},
     "sweep": {"sweep": ("twin.sweep_config:SweepConfig", True)},
 }
 
