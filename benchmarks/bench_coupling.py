@@ -5,7 +5,7 @@ Dual-Rasp cutters (tables 4.3, 4.30; 2000 RPM, plunging 2 mm/s) on a plunge carr
 the cutters would overlap at the start are removed. The MuJoCo model here is a minimal rig (the
 benchmark measures the coupling, not the arm). Run briefly:
 
-    /work/venv/bin/python benchmarks/bench_coupling.py --steps 5 --particles 20000
+    /work/venv/bin/python benchmarks/bench_coupling.py --steps 10 --particles 20000
 """
 
 from __future__ import annotations
@@ -65,20 +65,27 @@ PHASES = [
 
 
 def lattice_bed(n_particles: int) -> np.ndarray:
-    """Simple-cubic lattice centres (10 layers) with the cutters' swept cylinders carved out."""
+    """`n_particles` simple-cubic lattice centres (10 layers) nearest the cutters, without those
+    the cutters' core or teeth (at their start angle) would overlap: the turning teeth then cut
+    into the lattice from the first sub-steps."""
     spacing = 2 * RADIUS_M * 1.0005
     layers = 10
-    per_layer = int(np.ceil(n_particles / layers))
-    nx = int(np.ceil(np.sqrt(per_layer * 1.25)))
-    ny = int(np.ceil(per_layer / nx))
-    grid = np.stack(np.meshgrid(np.arange(nx), np.arange(ny), np.arange(layers), indexing="ij"),
-                    axis=-1).reshape(-1, 3)
-    position = grid * spacing + np.array([-(nx - 1) * spacing / 2, -(ny - 1) * spacing / 2, 0])
-    reach = 0.0065 + RADIUS_M * 1.5
+    side = int(np.ceil(np.sqrt(1.5 * n_particles / layers)))
+    grid = np.stack(np.meshgrid(np.arange(side), np.arange(side), np.arange(layers),
+                                indexing="ij"), axis=-1).reshape(-1, 3)
+    position = (grid - [(side - 1) / 2, (side - 1) / 2, 0]) * spacing
+    margin = 1.02 * RADIUS_M
     keep = np.ones(len(position), dtype=bool)
     for x in (-CUTTER_OFFSET_M, CUTTER_OFFSET_M):
-        keep &= np.hypot(position[:, 0] - x, position[:, 2] - CUTTER_Z_M) > reach
-    return position[keep][:n_particles]
+        # Cross-section coordinates of the cutter frame (its y is world -z, tooth 0 along x).
+        u, v = position[:, 0] - x, CUTTER_Z_M - position[:, 2]
+        rho, theta = np.hypot(u, v), np.arctan2(v, u)
+        off = (theta + np.pi / 6) % (np.pi / 3) - np.pi / 6  # angle to the nearest tooth
+        in_tooth = (rho * np.cos(off) < 0.0065 + margin) & (rho * np.abs(np.sin(off)) < 0.0005 + margin)
+        keep &= (rho > 0.0035 + margin) & ~in_tooth
+    position = position[keep]
+    nearest = np.argsort(np.abs(position[:, 0]) + np.abs(position[:, 1]), kind="stable")
+    return position[np.sort(nearest[:n_particles])]
 
 
 def dem_block(particle_file: str) -> dict:
@@ -116,7 +123,7 @@ class TimedSim:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--particles", type=int, default=20000)
-    parser.add_argument("--steps", type=int, default=5, help="MuJoCo steps to time")
+    parser.add_argument("--steps", type=int, default=10, help="MuJoCo steps to time")
     args = parser.parse_args()
     position = lattice_bed(args.particles)
     with tempfile.TemporaryDirectory() as tmp:
@@ -146,7 +153,9 @@ def main() -> None:
           f"per MuJoCo step of {model.opt.timestep:.3g} s, {args.steps} steps timed")
     print(f"step {1e3 * total / args.steps:.3f} ms: DEM {1e3 * timed.step_s / args.steps:.3f} ms, "
           f"coupling overhead {1e6 * overhead / args.steps:.1f} us = {100 * overhead / total:.3f} %")
-    print(f"cutter forces at the last step: {force.round(6).tolist()} N")
+    speed = float(np.linalg.norm(sim.state.velocity_mps, axis=1).max())
+    print(f"cutter forces at the last step: {force.round(6).tolist()} N; fastest particle "
+          f"{speed:.3g} m/s")
 
 
 if __name__ == "__main__":
