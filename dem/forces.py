@@ -11,6 +11,7 @@ on when the list was rebuilt.
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from dem.contact import contact_force_scalar
@@ -22,7 +23,7 @@ from dem.materials import (PAIR_CLAMP, PAIR_GAMMA_N, PAIR_GAMMA_T, PAIR_MU_R, PA
 def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
                     material_id, active, gravity_mps2, neighbours, count, shear, roll,
                     reverse_start, reverse_slot, pair_out, plane_point_m, plane_normal,
-                    plane_material, plane_shear, plane_roll, pair_params, dt_s, force_N,
+                    plane_material, plane_shear, plane_roll, plane_mask, pair_params, dt_s, force_N,
                     torque_Nm, contact_count, overlap_ratio):
     """Set force, torque, contact count and worst overlap ratio of every particle.
 
@@ -35,7 +36,9 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
             neighbour list, its pair history, reverse index and per-pair reaction scratch.
         plane_point_m, plane_normal: [P, 3] a point on each plane and its unit normal (the side
             particles live on). plane_material: [P] int. plane_shear, plane_roll: [n, P, 3]
-            history of each particle–plane contact.
+            history of each particle–plane contact; plane_mask: [n] int64, bit p set while the
+            history of plane p may be non-zero (untouched histories are never read: memory
+            traffic).
         pair_params: [M, M, N_PAIR_PARAMS] table of :mod:`dem.materials`.
         dt_s: time step, s.
         force_N, torque_Nm: [n, 3] outputs, N and N m (torque about the centre).
@@ -139,11 +142,15 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 gap = ((xi - plane_point_m[p, 0]) * nx + (yi - plane_point_m[p, 1]) * ny
                        + (zi - plane_point_m[p, 2]) * nz)
                 delta = ri - gap
+                bit = np.int64(1) << p
                 if delta <= 0.0:
-                    for k in range(3):
-                        plane_shear[i, p, k] = 0.0
-                        plane_roll[i, p, k] = 0.0
+                    if plane_mask[i] & bit:
+                        for k in range(3):
+                            plane_shear[i, p, k] = 0.0
+                            plane_roll[i, p, k] = 0.0
+                        plane_mask[i] &= ~bit
                     continue
+                plane_mask[i] |= bit
                 # lever arm R_i for walls, as LIGGGHTS and dem.mesh_contact
                 vrx = vxi - ri * (wyi * nz - wzi * ny)
                 vry = vyi - ri * (wzi * nx - wxi * nz)

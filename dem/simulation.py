@@ -160,8 +160,11 @@ class Simulation:
         self.plane_normal = np.array(normals, dtype=np.float64).reshape(-1, 3)
         self.plane_material = np.array(plane_mats, dtype=np.int32)
         n, p = self.state.n, len(plane_mats)
+        if p > 63:
+            raise InputError(f"{path}.walls", f"{p} planes; at most 63 are supported")
         self.plane_shear = np.zeros((n, p, 3))
         self.plane_roll = np.zeros((n, p, 3))
+        self.plane_mask = np.zeros(n, np.int64)
         particle_mats, counts = np.unique(self.state.material_id, return_counts=True)
         wall_mats = sorted(set(plane_mats) | {m.material_id for m in self.meshes.values()})
         # pairs that can touch: two particles (a lone particle of a material never meets its
@@ -317,7 +320,7 @@ class Simulation:
                         np.asarray(self.config.gravity_mps2, dtype=np.float64), nl.neighbours,
                         nl.count, nl.shear, nl.roll, nl.reverse_start, nl.reverse_slot,
                         nl.pair_out, self.plane_point_m, self.plane_normal,
-                        self.plane_material, self.plane_shear, self.plane_roll,
+                        self.plane_material, self.plane_shear, self.plane_roll, self.plane_mask,
                         self.tables.pair_params, dt_s, s.force_N, s.torque_Nm, s.contact_count,
                         self.overlap_ratio)
 
@@ -360,7 +363,8 @@ class Simulation:
                 gravity, nl.neighbours, nl.count, nl.shear, nl.roll, nl.reverse_start,
                 nl.reverse_slot, nl.pair_out, nl.reference_m,
                 (0.5 * nl.skin_m) ** 2, self.plane_point_m, self.plane_normal,
-                self.plane_material, self.plane_shear, self.plane_roll, self.tables.pair_params,
+                self.plane_material, self.plane_shear, self.plane_roll, self.plane_mask,
+                self.tables.pair_params,
                 self.domain_m, self.region_m, self.config.blowup_overlap_ratio, self.dt_s)
             self.step_count += done
             n_steps -= done
@@ -403,6 +407,9 @@ class Simulation:
         self.active[:] = self.state.status != OUT_OF_DOMAIN
         self.plane_shear[:] = data["plane_shear"]
         self.plane_roll[:] = data["plane_roll"]
+        touched = np.any(self.plane_shear != 0, axis=2) | np.any(self.plane_roll != 0, axis=2)
+        bits = np.left_shift(1, np.arange(touched.shape[1], dtype=np.int64))
+        self.plane_mask[:] = (touched * bits).sum(axis=1)
         self.neighbours.build(self.state.position_m, self.state.radius_m, self.active)
         self.neighbours.set_history(data["pair_i"], data["pair_j"], data["pair_shear"],
                                     data["pair_roll"])

@@ -17,7 +17,8 @@ def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_vel
               radius_m, mass_kg, inertia_kgm2, material_id, active, status, region_id,
               contact_count, force_N, torque_Nm, overlap_ratio, gravity_mps2, neighbours, count,
               shear, roll, reverse_start, reverse_slot, pair_out, reference_m, half_skin2,
-              plane_point_m, plane_normal, plane_material, plane_shear, plane_roll, pair_params,
+              plane_point_m, plane_normal, plane_material, plane_shear, plane_roll, plane_mask,
+              pair_params,
               domain_m, region_m, max_overlap_ratio, dt_s):
     """Advance up to `n_steps` steps; stop early when the neighbour list must be rebuilt.
 
@@ -35,7 +36,8 @@ def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_vel
         particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
                         material_id, active, gravity_mps2, neighbours, count, shear, roll,
                         reverse_start, reverse_slot, pair_out, plane_point_m, plane_normal,
-                        plane_material, plane_shear, plane_roll, pair_params, dt_s, force_N, torque_Nm, contact_count, overlap_ratio)
+                        plane_material, plane_shear, plane_roll, plane_mask, pair_params, dt_s,
+                        force_N, torque_Nm, contact_count, overlap_ratio)
         kick_status(position_m, velocity_mps, angular_velocity_radps, force_N, torque_Nm,
                     mass_kg, inertia_kgm2, active, contact_count, status, region_id, domain_m,
                     region_m, dt_s)
