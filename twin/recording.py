@@ -344,6 +344,7 @@ def record_timeseries(
     phases: Mapping[str, tuple[float, float]] | None = None,
     force_scale_m_per_N: float = 0.01,
     max_frames: int = 2000,
+    tool_bodies: Mapping[str, str] | None = None,
 ) -> int:
     """Log a twin run's ``timeseries.npz`` arrays into `rec` (its model must be the run's).
 
@@ -353,7 +354,8 @@ def record_timeseries(
     ``footpad.<geom>.force_N`` (-> ``plots/footpad_loads/<geom>`` and an arrow at the footpad),
     ``margin.<...>`` (-> ``plots/margins/...``), ``region.<name>.count`` and
     ``status.<name>.count`` (-> ``plots/particles_per_region/...``), ``volume.<name>.mass_kg``
-    (-> ``plots/collected_mass/<name>``). `phases` (name -> [start, end] s) gives the phase text.
+    (-> ``plots/collected_mass/<name>``). `phases` (name -> [start, end] s) gives the phase text;
+    `tool_bodies` (mesh -> MuJoCo body) draws each tool force as an arrow at its body.
     Rows are decimated to at most `max_frames`. Returns the number of frames logged.
     """
     import mujoco
@@ -394,6 +396,12 @@ def record_timeseries(
                     if gid >= 0:
                         rec.log_force(t, geom, data.geom_xpos[gid], arrays[key][row],
                                       force_scale_m_per_N)
+            for mesh, body in (tool_bodies or {}).items():
+                bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
+                key = f"tool.{mesh}.force_N"
+                if bid >= 0 and key in arrays:
+                    rec.log_force(t, f"tool_{mesh}", data.xpos[bid], arrays[key][row],
+                                  force_scale_m_per_N)
         rec.log_scalars(t, {entity: arrays[key][row] for key, (entity, _) in plots.items()},
                         series=series)
         if phases:

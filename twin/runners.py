@@ -170,7 +170,8 @@ def twin_outputs(run_dir: RunDir, scenario: Scenario, results: dict) -> None:
         arrays = {k: data[k] for k in data.files}
     with Recorder(run_dir.file(RECORDING_FILE), model,
                   application_id=f"twin-{scenario.name}") as rec:
-        frames = record_timeseries(rec, arrays, results.get("phases"))
+        bodies = {b.mesh: b.body for b in scenario.blocks["twin"].coupling.bodies}
+        frames = record_timeseries(rec, arrays, results.get("phases"), tool_bodies=bodies)
         if run_dir.file(PARTICLES_FILE).is_file():
             log_particle_file(rec, run_dir.file(PARTICLES_FILE))
     log.info("recording.rrd: %d frames", frames)
