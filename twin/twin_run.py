@@ -25,15 +25,22 @@ from twin.disturbances import DisturbanceModel
 from twin.motions import MotionPlan
 from twin.twin_config import TwinConfig
 
+REPO_DIR = Path(__file__).resolve().parents[1]
+"""Relative model files are also looked up here (``models/...``)."""
+
 
 def build_model(config, path: str = "twin.model") -> mujoco.MjModel:
     """The MuJoCo model of a ``model:`` block (builder function or MJCF file)."""
     if (config.builder is None) == (config.file is None):
         raise InputError(path, "give exactly one of builder, file")
     if config.file is not None:
-        if not Path(config.file).is_file():
-            raise InputError(f"{path}.file", f"{config.file}: no such MJCF file")
-        return mujoco.MjModel.from_xml_path(config.file)
+        file = Path(config.file)
+        if not file.is_absolute() and not file.is_file():
+            file = REPO_DIR / file
+        if not file.is_file():
+            raise InputError(f"{path}.file", f"{config.file}: no such MJCF file (relative paths: "
+                             f"from the working directory or {REPO_DIR})")
+        return mujoco.MjModel.from_xml_path(str(file))
     try:
         from twin import model_builders
     except ModuleNotFoundError as exc:
