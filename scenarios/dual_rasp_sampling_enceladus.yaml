@@ -5,25 +5,25 @@ description: >
   at 2000 RPM start plunging (2 mm/s) into a small loose YSZ bed; cuttings fly towards the
   ellipsoidal guide and the collection cup. MuJoCo and the DEM are coupled two-way every MuJoCo
   step (cutter, guide and cup loads reach the F/T sensors). Reduced size for a 1-3 minute run:
-  a 30 x 36 mm loose bed (2400 spheres) whose top lies 0.2 mm below the teeth; a fast 0.5 mm
+  a 30 x 36 mm loose bed (2400 spheres) whose top lies 0.2 mm below the teeth; a fast 1 mm
   approach (not in the dissertation: it only saves run time) brings the teeth into the bed,
-  then the table 4.30 plunge at 2 mm/s runs until 0.06 s (the full 10 mm plunge takes 5 s;
+  then the table 4.30 plunge at 2 mm/s runs until 0.08 s (the full 10 mm plunge takes 5 s;
   lengthen with --set twin.duration_s=...).
 reference: "dissertation §4.3.2, tables 4.30-4.34 (Enceladus: 2000 RPM, 0.113 m/s^2); §5.6"
 twin:
   model: {file: models/dual_rasp_arm/scene.xml, keyframe: home}
-  duration_s: 0.06
+  duration_s: 0.08
   motions:
     - {type: spin, name: spin, joint: cutter_left, counter_joint: cutter_right,
        speed_rpm: 2000, duration_s: 6.0, ramp_s: 0.01, start_s: 0.0}   # table 4.30, Enceladus
-    - {type: translate, name: approach, joint: plunge, distance_m: 0.0005, speed_mps: 0.02,
+    - {type: translate, name: approach, joint: plunge, distance_m: 0.001, speed_mps: 0.02,
        ramp_s: 0.005, start_s: 0.0}                                    # run-time shortcut
     - {type: translate, name: plunge, joint: plunge, distance_m: 0.010, speed_mps: 0.002,
        ramp_s: 0.01}                                                   # table 4.30
   hold_joints: [shoulder_yaw_joint, shoulder_pitch_joint, guide_crank_joint, door_joint]
   coupling:
     servo_frequency_hz: 200.0
-    record_every: 5
+    record_every: 1
     bodies:
       - {mesh: cutter_left, body: cutter_left_link, site: cutter_left_mesh_site,
          part: dual_rasp_cutter, material: al6061}

@@ -119,12 +119,12 @@ class ServoDrive:
             raise InputError(f"{path}.model", "prescribed joints use stiff position servos, which "
                              "need integrator=\"implicitfast\" in the MJCF <option>")
         omega = 2 * math.pi * config.servo_frequency_hz
-        if omega * model.opt.timestep > SERVO_STABILITY_LIMIT:
+        dt = config.mujoco_timestep_s or model.opt.timestep
+        if omega * dt > SERVO_STABILITY_LIMIT:
             raise InputError(
                 f"{path}.coupling.servo_frequency_hz",
-                f"{config.servo_frequency_hz} Hz with a {model.opt.timestep:.3g} s MuJoCo step gives "
-                f"2π f dt = {omega * model.opt.timestep:.3g} > {SERVO_STABILITY_LIMIT}; lower it "
-                f"or the step")
+                f"{config.servo_frequency_hz} Hz with a {dt:.3g} s MuJoCo step gives "
+                f"2π f dt = {omega * dt:.3g} > {SERVO_STABILITY_LIMIT}; lower it or the step")
         names = list(disturbance_joints or plan.joint_names) if disturbance is not None else []
         held = []
         for key, group in (("hold_joints", held_joints), ("effects.disturbances.joints", names)):

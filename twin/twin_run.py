@@ -138,9 +138,12 @@ class TwinRun:
         start_position = None if self.sim is None else self.sim.state.position_m.copy()
         wall = time.perf_counter()
         phase = ""
+        self.peak_force_N = np.zeros(len(self.coupler.mesh_names))
         for step in range(n_steps):
             time_s = d.time
             self.coupler.step()
+            np.maximum(self.peak_force_N, np.linalg.norm(self.coupler.wrench[:, :3], axis=1),
+                       out=self.peak_force_N)
             if step % every == 0:
                 series.add(d.time)
             if progress is not None and (step % 100 == 0 or step == n_steps - 1):
@@ -175,10 +178,8 @@ class TwinRun:
                 "peak_position_m": {n: self.disturbance.peak_position_m(n)
                                     for n in self.disturbance.names},
             }
-        for name in self.coupler.mesh_names:
-            force = arrays[f"tool.{name}.force_N"]
-            results.setdefault("peak_tool_force_N", {})[name] = float(
-                np.linalg.norm(force, axis=1).max(initial=0.0))
+        results["peak_tool_force_N"] = dict(zip(self.coupler.mesh_names,
+                                                self.peak_force_N.tolist()))
         if self.sim is None:
             return results
         state = self.sim.state
