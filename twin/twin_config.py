@@ -75,6 +75,8 @@ class TwinConfig:
     volumes: dict[str, CarriedVolume] = spec("counted volumes carried by meshes", default={})
     collection_volume: str | None = spec("the volume whose final mass is the collected sample",
                                          default=None)
+    particle_frames: int = spec("particle snapshots saved evenly in particles.npz (0: none)",
+                                default=50, ge=0)
 
 
 TWIN_BLOCKS = {

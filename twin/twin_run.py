@@ -1,6 +1,7 @@
 """Run a ``kind: twin`` scenario: build the model, the motions and the DEM, step them coupled, record.
 
-Outputs in the run directory: ``timeseries.npz`` (every ``record_every`` MuJoCo steps: joint
+Outputs in the run directory: ``particles.npz`` (``particle_frames`` snapshots: t_s[T],
+position_m[T,N,3], velocity_mps[T,N,3], status[T,N], radius_m[N]), ``timeseries.npz`` (every ``record_every`` MuJoCo steps: joint
 states, sensor readings by name, tool wrenches per mesh, footpad contact forces, particle counts
 per status and per DEM region, mass in each carried volume) and the results dict returned to the
 CLI (collected mass and efficiency, mass lost per phase, wall time).
@@ -138,6 +139,8 @@ class TwinRun:
         start_position = None if self.sim is None else self.sim.state.position_m.copy()
         wall = time.perf_counter()
         phase = ""
+        frames = self._frames(n_steps)
+        snapshots = []
         self.peak_force_N = np.zeros(len(self.coupler.mesh_names))
         for step in range(n_steps):
             time_s = d.time
@@ -146,6 +149,10 @@ class TwinRun:
                        out=self.peak_force_N)
             if step % every == 0:
                 series.add(d.time)
+            if step in frames:
+                s = self.sim.state
+                snapshots.append((d.time, s.position_m.copy(), s.velocity_mps.copy(),
+                                  s.status.copy()))
             if progress is not None and (step % 100 == 0 or step == n_steps - 1):
                 current = self._phase_at(time_s)
                 if current != phase and hasattr(progress, "set_phase"):
@@ -156,7 +163,19 @@ class TwinRun:
         arrays = series.arrays()
         if out_dir is not None:
             np.savez_compressed(Path(out_dir) / "timeseries.npz", **arrays)
+            if snapshots:
+                t, position, velocity, status = (np.array(x) for x in zip(*snapshots))
+                np.savez_compressed(Path(out_dir) / "particles.npz", t_s=t, position_m=position,
+                                    velocity_mps=velocity, status=status,
+                                    radius_m=self.sim.state.radius_m)
         return self._results(arrays, start_position, n_steps, wall)
+
+    def _frames(self, n_steps: int) -> set[int]:
+        """MuJoCo step indices after which a particle snapshot is kept (last step included)."""
+        count = self.config.particle_frames
+        if self.sim is None or count == 0 or n_steps == 0:
+            return set()
+        return {int(round(k)) for k in np.linspace(0, n_steps - 1, min(count, n_steps))}
 
     def _phase_at(self, time_s: float) -> str:
         active = [w.name for w in self.plan.windows if w.start_s <= time_s < w.end_s]
