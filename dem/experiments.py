@@ -64,10 +64,11 @@ def hertz_contact_time_s(mass_kg: float, radius_m: float, e_eff_Pa: float, speed
     return 2.868 * (mass_kg**2 / (radius_m * e_eff_Pa**2 * speed_mps)) ** 0.2
 
 
-def _pairs(particle: str, restitution: float, static_friction: float, rolling_friction: float):
+def _pairs(particle: str, restitution: float, static_friction: float, rolling_friction: float,
+           tool: str):
     """The particle–tool pair under test, and table 4.32's particle–particle pair (required by
     the core for any material that particles are made of, unused by a single sphere)."""
-    return [{"materials": [particle, "al6061"], "restitution": restitution,
+    return [{"materials": [particle, tool], "restitution": restitution,
              "static_friction": static_friction, "rolling_friction": rolling_friction},
             {"materials": [particle, particle], "restitution": 0.5, "static_friction": 0.5,
              "rolling_friction": 0.005}]
@@ -121,6 +122,7 @@ def drop_test(
     radius_m: float = 0.0005,
     dt_s: float | None = None,
     materials: dict | None = None,
+    tool: str = "al6061",
 ) -> DropResult:
     """Virtual drop test (eq. 4.30) of one sphere on an Al 6061-T6 plate.
 
@@ -133,6 +135,7 @@ def drop_test(
         radius_m: sphere radius, m.
         dt_s: time step; None takes 1/100 of the Hertz contact time (well resolved).
         materials: material table (default :data:`DEM_MATERIALS`).
+        tool: plate material name in `materials`.
     """
     from dem.simulation import Simulation
 
@@ -140,20 +143,20 @@ def drop_test(
     speed = math.sqrt(2.0 * G * drop_height_m)
     if dt_s is None:
         mass = materials[particle]["density_kgm3"] * 4.0 / 3.0 * math.pi * radius_m**3
-        dt_s = hertz_contact_time_s(mass, radius_m, _e_eff(materials, particle, "al6061"),
+        dt_s = hertz_contact_time_s(mass, radius_m, _e_eff(materials, particle, tool),
                                     speed) / 100.0
     gap_m = 1e-5
     block = {
         "gravity_mps2": [0.0, 0.0, -G],
         "dt_s": dt_s,
         "restitution_mode": restitution_mode,
-        "materials": {k: materials[k] for k in (particle, "al6061")},
-        "pairs": _pairs(particle, restitution, static_friction, rolling_friction),
+        "materials": {k: materials[k] for k in (particle, tool)},
+        "pairs": _pairs(particle, restitution, static_friction, rolling_friction, tool),
         "particles": {"explicit": [{"material": particle, "radius_m": radius_m,
                                     "position_m": [0.0, 0.0, radius_m + gap_m],
                                     "velocity_mps": [0.0, 0.0, -speed]}]},
         "walls": [{"type": "plane", "point_m": [0, 0, 0], "normal": [0, 0, 1],
-                   "material": "al6061"}],
+                   "material": tool}],
     }
     sim = Simulation.from_dict(block)
     t, z, vz = [sim.time_s], [radius_m + gap_m], [-speed]
@@ -214,12 +217,14 @@ class TiltedGravity:
 def slides(angle_deg: float, static_friction: float, particle: str = "ysz",
            radius_m: float = 0.0005, settle_s: float = 0.003, ramp_s: float = 0.005,
            hold_s: float = 0.02, slide_threshold_m: float = 1e-8,
-           materials: dict | None = None, restitution: float = 0.6424) -> bool:
+           materials: dict | None = None, restitution: float = 0.6424,
+           tool: str = "al6061") -> bool:
     """Whether the glued sphere slides down a plate tilted to `angle_deg` (see module docs).
 
     The sphere rests on the level plate for `settle_s`, the plate tilts over `ramp_s`, waits
     `settle_s` more and the sphere slides if it then moves more than `slide_threshold_m` (m)
     down the slope within `hold_s` (the elastic deflection of the stuck contact is ~4e-9 m).
+    `tool` names the plate material in `materials` (default Al 6061-T6).
     """
     from dem.simulation import Simulation
 
@@ -227,12 +232,12 @@ def slides(angle_deg: float, static_friction: float, particle: str = "ysz",
     block = {
         "gravity_mps2": [0.0, 0.0, 0.0],
         "dt_s": "auto",
-        "materials": {k: materials[k] for k in (particle, "al6061")},
-        "pairs": _pairs(particle, restitution, static_friction, 1.0),
+        "materials": {k: materials[k] for k in (particle, tool)},
+        "pairs": _pairs(particle, restitution, static_friction, 1.0, tool),
         "particles": {"explicit": [{"material": particle, "radius_m": radius_m,
                                     "position_m": [0.0, 0.0, radius_m]}]},
         "walls": [{"type": "plane", "point_m": [0, 0, 0], "normal": [0, 0, 1],
-                   "material": "al6061"}],
+                   "material": tool}],
     }
     sim = Simulation.from_dict(block)
     sim.add_force_term(TiltedGravity(angle_deg, settle_s, ramp_s))
