@@ -345,3 +345,30 @@ def test_run_with_untouched_particles_equals_plain_mujoco_bit_for_bit():
         mujoco.mj_step(plain_model, plain)
     assert sim.time_s == pytest.approx(data.time, rel=1e-12)
     assert np.array_equal(data.qpos, plain.qpos) and np.array_equal(data.qvel, plain.qvel)
+
+
+def test_lander_loaded_through_the_arm_rests_on_its_footpads_in_equilibrium():
+    from twin.model_builders import lander_with_arm_model
+
+    model = lander_with_arm_model(legs=3, arm="dual_rasp_arm", gravity_mps2=0.113,
+                                  slope_deg=(0.0, -10.0))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    arm_joints = ["shoulder_yaw_joint", "shoulder_pitch_joint", "plunge_joint",
+                  "cutter_left_joint", "cutter_right_joint", "guide_crank_joint", "door_joint"]
+    load_N = np.array([0.5, -0.3, -2.0])  # a plunge reaction of the order of table 4.30 runs
+    sim = ConstantWrenchSim(2e-5, {"cutter_left": (load_N / 2, np.zeros(3)),
+                                   "cutter_right": (load_N / 2, np.zeros(3))})
+    cfg = load(CouplingConfig, {
+        "bodies": [{"mesh": "cutter_left", "body": "cutter_left_link"},
+                   {"mesh": "cutter_right", "body": "cutter_right_link"}],
+        "footpad_geoms": ["footpad1_geom", "footpad2_geom", "footpad3_geom"]})
+    drive = ServoDrive(model, data, plan_for(model, []), cfg, held_joints=arm_joints)
+    coupler = Coupler(model, data, cfg, drive, sim)
+    for _ in range(int(1.5 / model.opt.timestep)):
+        coupler.step()
+    normal = coupler.footpad_forces()[:, 2].sum()
+    weight = model.body_mass.sum() * -model.opt.gravity[2]  # g cos(slope) along the normal z
+    # Rigid-body equilibrium: the ground carries the weight's normal part and the tool load.
+    assert normal == pytest.approx(weight - load_N[2], rel=0.005)
+    assert weight == pytest.approx(model.body_mass.sum() * 0.113 * math.cos(math.radians(10)))
