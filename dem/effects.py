@@ -149,39 +149,50 @@ def jkr_adhesion_force(delta_m, r_eff_m, e_eff_Pa, work_Jm2):
     return math.sqrt(8.0 * math.pi * work_Jm2 * e_eff_Pa * a3)
 
 
+@njit(cache=True)
+def _adhesion_on(i, j, position_m, radius_m, material_id, e_eff_Pa, work_Jm2, force_N):
+    """Add to row i the adhesive pull of particle j, if they overlap."""
+    dx = position_m[j, 0] - position_m[i, 0]
+    dy = position_m[j, 1] - position_m[i, 1]
+    dz = position_m[j, 2] - position_m[i, 2]
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    delta = radius_m[i] + radius_m[j] - dist
+    if delta <= 0.0 or dist == 0.0:
+        return
+    r_eff = radius_m[i] * radius_m[j] / (radius_m[i] + radius_m[j])
+    pull = jkr_adhesion_force(delta, r_eff, e_eff_Pa[material_id[i], material_id[j]],
+                              work_Jm2) / dist
+    force_N[i, 0] += pull * dx
+    force_N[i, 1] += pull * dy
+    force_N[i, 2] += pull * dz
+
+
 @njit(cache=True, parallel=True)
-def add_cohesion(position_m, radius_m, material_id, active, neighbours, count, e_eff_Pa,
-                 work_Jm2, force_N):
+def add_cohesion(position_m, radius_m, material_id, active, neighbours, count, reverse_start,
+                 reverse_slot, e_eff_Pa, work_Jm2, force_N):
     """Add the JKR adhesive force of every particle–particle contact to ``force_N`` (row i only).
 
     Args:
         position_m: [n, 3] m.  radius_m: [n] m.  material_id: [n] int32.  active: [n] bool.
-        neighbours, count: the full neighbour list of ``dem.neighbours`` ([n, capacity] int32
-            and [n] int32; both (i, j) and (j, i) listed).
+        neighbours, count, reverse_start, reverse_slot: the half neighbour list of
+            ``dem.neighbours`` (row i lists the partners j > i; the reverse index lists, for j,
+            the flat slots ``i * capacity + b`` of the rows that list j).
         e_eff_Pa: [M, M] equivalent Young's modulus E* per material pair, Pa.
         work_Jm2: work of adhesion W, J/m².
         force_N: [n, 3] force accumulator, N (added to in place).
     """
+    capacity = neighbours.shape[1]
     for i in prange(position_m.shape[0]):
         if not active[i]:
             continue
         for s in range(count[i]):
             j = neighbours[i, s]
-            if not active[j]:
-                continue
-            dx = position_m[j, 0] - position_m[i, 0]
-            dy = position_m[j, 1] - position_m[i, 1]
-            dz = position_m[j, 2] - position_m[i, 2]
-            dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-            delta = radius_m[i] + radius_m[j] - dist
-            if delta <= 0.0 or dist == 0.0:
-                continue
-            r_eff = radius_m[i] * radius_m[j] / (radius_m[i] + radius_m[j])
-            pull = jkr_adhesion_force(delta, r_eff, e_eff_Pa[material_id[i], material_id[j]],
-                                      work_Jm2) / dist
-            force_N[i, 0] += pull * dx
-            force_N[i, 1] += pull * dy
-            force_N[i, 2] += pull * dz
+            if active[j]:
+                _adhesion_on(i, j, position_m, radius_m, material_id, e_eff_Pa, work_Jm2, force_N)
+        for k in range(reverse_start[i], reverse_start[i + 1]):
+            j = reverse_slot[k] // capacity
+            if active[j]:
+                _adhesion_on(i, j, position_m, radius_m, material_id, e_eff_Pa, work_Jm2, force_N)
 
 
 def jkr_pull_off_force_N(r_eff_m: float, work_Jm2: float) -> float:
@@ -272,7 +283,8 @@ class Cohesion:
         """Add the adhesive pull of every particle–particle contact to ``force_N``."""
         nl = self._sim.neighbours
         add_cohesion(state.position_m, state.radius_m, state.material_id, self._sim.active,
-                     nl.neighbours, nl.count, self._e_eff, self.work_of_adhesion_Jm2, force_N)
+                     nl.neighbours, nl.count, nl.reverse_start, nl.reverse_slot, self._e_eff,
+                     self.work_of_adhesion_Jm2, force_N)
 
 
 def attach(sim, config: EffectsConfig) -> list:

@@ -204,3 +204,28 @@ def test_cohesive_pair_rests_at_the_jkr_equilibrium_overlap(one_thread):
     sim.step(int(0.004 / sim.dt_s))
     overlap = 1e-3 - (sim.state.position_m[1, 0] - sim.state.position_m[0, 0])
     assert overlap == pytest.approx(delta_eq, rel=0.01)
+
+
+def test_cohesion_kernel_equals_a_brute_force_sum_over_all_pairs(one_thread):
+    # A 4x4x4 cubic cluster of touching grains (overlaps up to 1 % of R): the kernel, fed by the
+    # solver's neighbour list, must give each grain the same pull as summing over all pairs.
+    rng = np.random.default_rng(3)
+    r = 5e-4
+    lattice = np.stack(np.meshgrid(*[np.arange(4)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    position = lattice * (2 * r * 0.995) + rng.uniform(-2e-6, 2e-6, (64, 3))
+    grains = [{"material": "grain", "radius_m": r, "position_m": p.tolist()} for p in position]
+    work = 0.05
+    sim, (term,) = _sim(grains, [0, 0, 0],
+                        effects_block={"cohesion": {"enabled": True, "work_of_adhesion_Jm2": work}})
+    force = np.zeros((64, 3))
+    term.add_forces(sim.state, force, np.zeros((64, 3)))
+    e_eff = 1.0e8 / (2 * (1 - 0.35**2))
+    expected = np.zeros((64, 3))
+    for i in range(64):
+        for j in range(64):
+            d = position[j] - position[i]
+            dist = np.linalg.norm(d)
+            if i != j and dist < 2 * r:
+                expected[i] += effects.jkr_adhesion_force(2 * r - dist, r / 2, e_eff, work) * d / dist
+    assert np.abs(expected).max() > 0
+    np.testing.assert_allclose(force, expected, rtol=1e-12, atol=1e-18)
