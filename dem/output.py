@@ -20,7 +20,8 @@ FRAME_KEYS = ("position_m", "velocity_mps", "angular_velocity_radps", "status")
 
 
 def run_dem_scenario(raw_scenario: dict, out_dir: str | Path, seed: int = 0,
-                     progress: Callable[[int, int], None] | None = None) -> dict:
+                     progress: Callable[[int, int], None] | None = None,
+                     checkpointer=None) -> dict:
     """Simulate ``dem.duration_s`` of the scenario's ``dem:`` block and write the outputs.
 
     Frames are saved at t = 0, every ``output.interval_s`` (rounded to whole steps) and at the
@@ -33,6 +34,9 @@ def run_dem_scenario(raw_scenario: dict, out_dir: str | Path, seed: int = 0,
         out_dir: output folder (created).
         seed: random seed (beds).
         progress: called as ``progress(steps_done, steps_total)`` after every frame.
+        checkpointer: a ``twin.checkpoint.Checkpointer`` or None.  If it holds a checkpoint the
+            run resumes from it (bit for bit: simulation state and the frames saved so far);
+            ``poll`` is called after every frame.
     """
     sim = Simulation.from_dict(raw_scenario.get("dem"), seed=seed, path="dem")
     output = load(OutputConfig, raw_scenario.get("output") or {}, "output")
@@ -48,13 +52,29 @@ def run_dem_scenario(raw_scenario: dict, out_dir: str | Path, seed: int = 0,
         for key in FRAME_KEYS:
             frames[key].append(getattr(sim.state, key).copy())
 
-    record()
+    saved = checkpointer.load() if checkpointer is not None else None
+    if saved is None:
+        record()
+    else:
+        sim.restore({k[4:]: v for k, v in saved.arrays.items() if k.startswith("sim.")})
+        times.extend(saved.arrays["frames.t_s"].tolist())
+        for key in FRAME_KEYS:
+            frames[key].extend(saved.arrays[f"frames.{key}"])
+
+    def snapshot():
+        arrays = {f"sim.{k}": v for k, v in sim.checkpoint().items()}
+        arrays["frames.t_s"] = np.array(times)
+        arrays.update({f"frames.{k}": np.stack(v) for k, v in frames.items()})
+        return arrays, {}
+
     started = time.perf_counter()
     while sim.step_count < total:
         sim.step(min(every, total - sim.step_count) if every else total)
         record()
         if progress is not None:
             progress(sim.step_count, total)
+        if checkpointer is not None:
+            checkpointer.poll(sim.time_s, sim.step_count, snapshot)
     wall_s = time.perf_counter() - started
     arrays = {"t_s": np.array(times), **{k: np.stack(v) for k, v in frames.items()},
               "material_names": np.array(sim.material_names)}
@@ -82,7 +102,6 @@ def summary(sim: Simulation, wall_s: float) -> dict:
                           for k, name in enumerate(sim.region_names)},
         "mesh_wrench": {name: {"force_N": f.tolist(), "torque_Nm": t.tolist()}
                         for name in sim.mesh_names for f, t in [sim.mesh_wrench(name)]},
-        "neighbour_rebuilds": sim.neighbours.rebuilds,
         "wall_s": wall_s,
     }
 

@@ -43,7 +43,13 @@ _STATE_KEYS = ("position_m", "velocity_mps", "angular_velocity_radps", "force_N"
 
 class ForceTerm(Protocol):
     """An extra per-particle force (``dem.effects``).  ``bind(sim)``, if defined, is called once
-    by ``add_force_term``; ``add_forces`` adds to row i of the accumulators only."""
+    by ``add_force_term``; ``add_forces`` adds to row i of the accumulators only.
+
+    Pair terms use ``sim.neighbours`` (a *half* list, :mod:`dem.neighbours`): the partners of
+    particle i are row i (j > i) and, through the reverse index, the rows ``reverse_slot[k] //
+    capacity`` for k in ``reverse_start[i]:reverse_start[i + 1]`` (j < i).  Velocities are at
+    the half step when ``add_forces`` runs.
+    """
 
     def add_forces(self, state: ParticleState, force_N: np.ndarray,
                    torque_Nm: np.ndarray) -> None: ...
@@ -116,7 +122,7 @@ class Simulation:
             if source.bed is not None:
                 from dem import beds  # lazy: the bed generator itself runs a Simulation
 
-                data = beds.make_bed(source.bed, config, seed=self.seed)
+                data = beds.make_bed(source.bed, config, path=f"{here}.bed")  # its own seed
                 key = f"{here}.bed"
             else:
                 data = _read_particle_file(source.file, f"{here}.file")
