@@ -54,22 +54,11 @@ def test_bad_bed_input_names_the_key():
         load(beds.BedConfig, {"radius_m": 0}, "bed")
 
 
-@pytest.fixture
-def one_thread():
-    # A few hundred spheres: one thread avoids numba's thread synchronisation, which dominates
-    # (100x) on this shared, oversubscribed 2-core machine.
-    import numba
-
-    before = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(before)
-
 
 SETTLE = {"length_m": 0.008, "width_m": 0.008, "height_m": 0.006}  # 427 spheres
 
 
-def test_make_bed_is_seeded_and_cached(tmp_path, one_thread, monkeypatch):
+def test_make_bed_is_seeded_and_cached(tmp_path, monkeypatch):
     config = load(beds.BedConfig, SETTLE)
     first = beds.make_bed(config, cache_dir=tmp_path)
     assert len(list(tmp_path.glob("*.npz"))) == 1
@@ -88,7 +77,7 @@ def test_make_bed_is_seeded_and_cached(tmp_path, one_thread, monkeypatch):
         beds.make_bed(config, cache_dir=tmp_path, seed=1)
 
 
-def test_settled_bed_height_and_packing_are_plausible(one_thread):
+def test_settled_bed_height_and_packing_are_plausible():
     # 1,600 spheres in a 12 mm (12 d) square box. Frictional monodisperse spheres poured under
     # gravity pack between random loose and random close packing, 0.55-0.64 (Onoda & Liniger
     # 1990, Scott 1960): that must hold in the core of the bed, 2 d away from the walls, the
@@ -110,7 +99,7 @@ def test_settled_bed_height_and_packing_are_plausible(one_thread):
     assert float(bed["settle_time_s"]) < config.max_settle_s  # it did come to rest
 
 
-def test_scenario_bed_block_builds_the_simulation(tmp_path, one_thread, monkeypatch):
+def test_scenario_bed_block_builds_the_simulation(tmp_path, monkeypatch):
     # `particles: bed:` in a dem block: settled with that block's own materials and pairs.
     from dem.simulation import Simulation
 

@@ -105,16 +105,6 @@ def test_effects_block_is_off_by_default_and_checks_input():
         load(effects.EffectsConfig, {"cohesion": {"work_of_adhesion_Jm2": -1}}, "dem.effects")
 
 
-@pytest.fixture
-def one_thread():
-    # One or two spheres: numba's thread synchronisation would dominate on this shared machine.
-    import numba
-
-    before = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(before)
-
 
 def _sim(particles, gravity, youngs_Pa=1.0e8, effects_block=None):
     from dem.simulation import Simulation
@@ -131,7 +121,7 @@ def _sim(particles, gravity, youngs_Pa=1.0e8, effects_block=None):
     return sim, terms
 
 
-def test_falling_grain_in_the_solver_reaches_the_drag_terminal_velocity(one_thread):
+def test_falling_grain_in_the_solver_reaches_the_drag_terminal_velocity():
     # A 50 µm, 3000 kg/m³ grain falling from rest in air (Re ≈ 0.7): after 10 relaxation times
     # its speed is the root of weight = drag + buoyancy to 1e-4 (e^-10 of the gap is left, and
     # explicit integration at dt/τ ~ 1e-3 adds ~1e-4). A soft material (E = 10 kPa) allows a
@@ -170,7 +160,7 @@ class _Pull:
 
 
 @pytest.mark.parametrize("fraction, stays", [(0.9, True), (1.1, False)])
-def test_cohesive_pair_resists_up_to_the_jkr_pull_off_force(fraction, stays, one_thread):
+def test_cohesive_pair_resists_up_to_the_jkr_pull_off_force(fraction, stays):
     # Two 1 mm grains (R* = 0.25 mm) with W = 0.05 J/m²: JKR pull-off 1.5 π W R* = 5.9e-5 N,
     # four times their weight. Pulled apart quasi-statically (ramp over 50 contact periods),
     # they hold at 90 % of it and separate at 110 %.
@@ -190,7 +180,7 @@ def test_cohesive_pair_resists_up_to_the_jkr_pull_off_force(fraction, stays, one
     assert (distance < 1e-3) == stays
 
 
-def test_cohesive_pair_rests_at_the_jkr_equilibrium_overlap(one_thread):
+def test_cohesive_pair_rests_at_the_jkr_equilibrium_overlap():
     # Without external load, Hertz repulsion 4/3 E* √R* δ^1.5 balances the adhesion
     # √(8π W E* (R* δ)^1.5) at δ = (3/4 √(8π W/E*))^(4/3) R*^(1/3): two grains touching at
     # zero overlap are drawn in and settle there (damping e = 0.5) to 1 %.
@@ -206,7 +196,7 @@ def test_cohesive_pair_rests_at_the_jkr_equilibrium_overlap(one_thread):
     assert overlap == pytest.approx(delta_eq, rel=0.01)
 
 
-def test_cohesion_kernel_equals_a_brute_force_sum_over_all_pairs(one_thread):
+def test_cohesion_kernel_equals_a_brute_force_sum_over_all_pairs():
     # A 4x4x4 cubic cluster of touching grains (overlaps up to 1 % of R): the kernel, fed by the
     # solver's neighbour list, must give each grain the same pull as summing over all pairs.
     rng = np.random.default_rng(3)

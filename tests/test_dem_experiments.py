@@ -8,20 +8,10 @@ import pytest
 from dem import experiments
 
 
-@pytest.fixture
-def one_thread():
-    # One sphere: numba's thread synchronisation would dominate on this shared 2-core machine.
-    import numba
-
-    before = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(before)
-
 
 @pytest.mark.parametrize("material", ["ysz", "alumina"])
 @pytest.mark.parametrize("drop_height_m", [0.150, 0.300, 0.450])
-def test_drop_test_recovers_table_4_29_cor(material, drop_height_m, one_thread):
+def test_drop_test_recovers_table_4_29_cor(material, drop_height_m):
     # Exact restitution mode: the damping is calibrated so a binary impact rebounds with the
     # input e; the virtual camera (last sample before / first after the contact, dt = t_c/100)
     # adds < 0.1 % (gravity over the contact: g t_c / v ~ 2e-4). Target of issue 3: 1 %.
@@ -41,7 +31,7 @@ def test_rebound_restitution_of_a_sampled_bounce():
 
 
 @pytest.mark.parametrize("material", ["ysz", "alumina"])
-def test_inclined_plane_recovers_table_4_29_friction(material, one_thread):
+def test_inclined_plane_recovers_table_4_29_friction(material):
     # Bisection down to a 0.05 degree bracket: μs = tan θ is then known to
     # 0.05° x sec²θ x π/180 ≈ 8e-4 (0.5 % of 0.154). The true critical angle atan(μs) must lie
     # in the final bracket (the sticking angle below, the sliding one above).
