@@ -174,28 +174,47 @@ def test_servo_tracks_plunge_like_rotation_and_2000_rpm_spin():
     assert data.qvel[3] == pytest.approx(0.0, abs=1e-6)
 
 
-@pytest.fixture(scope="module")
-def deposit_site_z():
-    """Site height during a deposit rotation, with and without disturbances, per gravity."""
-    phases = [{"type": "rotate", "name": "deposit", "joint": "wrist", "angle_deg": 40,
+def ibarm_scoop():
+    """IBARM with the ultrasonic scoop (models helper), at a 0.5 ms step for the 100 Hz servos."""
+    from twin.twin_run import REPO_DIR
+
+    model = mujoco.MjModel.from_xml_path(str(REPO_DIR / "models/ultrasonic_scoop/scene.xml"))
+    model.opt.timestep = 5e-4
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    return model, data
+
+
+RIGS = {  # model, deposit joint, displaced site, disturbance joints, held joints
+    "test_arm": (arm, "wrist", "attachment_site", ["shoulder_joint", "elbow_joint", "wrist_joint"],
+                 ["shoulder_joint", "elbow_joint"]),
+    "ibarm_scoop": (ibarm_scoop, "scoop_wrist", "scoop_site",
+                    ["shoulder_pitch_joint", "elbow_joint", "scoop_wrist_joint"],
+                    ["shoulder_yaw_joint", "shoulder_pitch_joint", "elbow_joint"]),
+}
+
+
+@pytest.fixture(scope="module", params=list(RIGS))
+def deposit_site_z(request):
+    """Site position during a deposit rotation, with and without disturbances, per gravity."""
+    make, joint, site_name, moved, held = RIGS[request.param]
+    phases = [{"type": "rotate", "name": "deposit", "joint": joint, "angle_deg": 40,
                "rate_degps": 5, "ramp_s": 0.5}]
     table = {"phases": {"deposit": TABLE_4_41["deposit"]}, "enabled": True}
     runs = {}
     for g_fraction in (1.0, 0.1, 0.01, None):
-        model, data = arm()
-        model.opt.gravity[2] = -9.81 * (g_fraction or 1.0)
+        model, data = make()
+        model.opt.gravity[:] = [0, 0, -9.81 * (g_fraction or 1.0)]
         plan = plan_for(model, phases)
         disturbance = None
         if g_fraction is not None:
             disturbance = DisturbanceModel(load(DisturbanceConfig, table), plan.windows,
                                            9.81 * g_fraction)
         cfg = load(CouplingConfig, {"servo_frequency_hz": 100.0})
-        drive = ServoDrive(model, data, plan, cfg, disturbance, "attachment_site",
-                           ["shoulder_joint", "elbow_joint", "wrist_joint"],
-                           held_joints=["shoulder_joint", "elbow_joint"])
+        drive = ServoDrive(model, data, plan, cfg, disturbance, site_name, moved, held)
         coupler = Coupler(model, data, cfg, drive=drive)
         z = []
-        site = model.site("attachment_site").id
+        site = model.site(site_name).id
         for _ in range(int(8.5 / model.opt.timestep)):
             coupler.step()
             z.append(data.site_xpos[site].copy())
