@@ -145,7 +145,8 @@ def test_record_timeseries_of_a_twin_run(tmp_path):
                                    max_frames=5, tool_bodies={"cutter": "tool_link"})
     assert frames == 5  # 10 rows, at most 5 -> every second row
     entities = summarise(path)
-    for entity in ("world/arm_link/tool_link", "plots/wrist_ft/force", "plots/tool_wrench/cutter/force_N",
+    for entity in ("world/arm_link/tool_link", "plots/wrist_ft/force",
+                   "plots/tool_wrench/cutter/force_N",
                    "plots/footpad_loads/deck", "plots/particles_per_region/region_cup",
                    "plots/collected_mass/cup", "world/forces/deck", "world/forces/tool_cutter"):
         assert entities[entity]["frames"] == 5, entity

@@ -44,8 +44,9 @@ with Checkpointer(out + "/checkpoint", interval_s=20 * dt) as ck:
     except Interrupted as exc:
         print(f"{exc}; resume by running again", file=sys.stderr)
         sys.exit(130)
-atomic_write_json(out + "/results.json", {"x_mean": x.mean(), "v_rms": float(np.sqrt((v**2).mean())),
-                                          "trace_sum": trace.sum(), "steps": step})
+atomic_write_json(out + "/results.json", {"x_mean": x.mean(), "steps": step,
+                                          "v_rms": float(np.sqrt((v**2).mean())),
+                                          "trace_sum": trace.sum()})
 '''
 
 N_STEPS = 300

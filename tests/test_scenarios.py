@@ -12,27 +12,24 @@ import yaml
 from dem.errors import InputError
 from twin import cli
 from twin.runners import runner
-from twin.scenario import NotAvailable, library, load_raw, scale_scenario, validate
+from twin.scenario import NotAvailable, library, load_raw, min_scale, scale_scenario, validate
 
 FILES = library()
-SMOKE_SCALE = "0.001"  # a 187,500-particle bed becomes ~190 particles
+SMOKE_SCALE = 0.001  # a 187,500-particle bed becomes ~190 particles (small beds: less shrunk)
 SMOKE_DURATION_S = 2e-3  # longer runs are cut to this (a drop test's bounce takes 0.3 ms)
-SMOKE_SETTLE_S = 0.02  # beds settle at most this long (a loose bed is fine for a smoke run)
 
 
 def _smoke(raw: dict) -> dict:
     """A scenario shrunk in time for the smoke run (--scale shrinks it in particles): durations
-    cut to SMOKE_DURATION_S, bed settling to SMOKE_SETTLE_S, an inclined-plane experiment to a
-    1 degree bracket; a sweep keeps two values of its first set (and no factorial)."""
+    cut to SMOKE_DURATION_S, an inclined-plane experiment to a 1 degree bracket; a sweep keeps
+    two values of its first set (and no factorial). Beds settle as the scenario says (a bed
+    that is still moving can blow up a scenario's fixed time step); they are cached."""
     for key in ("dem", "twin"):
         block = raw.get(key)
         if isinstance(block, dict):
             duration = block.get("duration_s")
             if duration is None or duration > SMOKE_DURATION_S:
                 block["duration_s"] = SMOKE_DURATION_S
-            bed = (block.get("particles") or {}).get("bed")
-            if isinstance(bed, dict):
-                bed["max_settle_s"] = SMOKE_SETTLE_S
     if isinstance(raw.get("experiment"), dict) and raw["experiment"]["type"] == "inclined_plane":
         raw["experiment"]["tolerance_deg"] = 1.0
     sweep = raw.get("sweep")
@@ -78,7 +75,8 @@ def test_scenario_runs_at_small_scale(path, tmp_path, capsys):
     out = tmp_path / "run"
     smoke_file = tmp_path / path.name
     smoke_file.write_text(yaml.safe_dump(raw))
-    status = cli.main(["run", str(smoke_file), "--scale", SMOKE_SCALE, "--out", str(out),
+    scale = max(SMOKE_SCALE, min_scale(raw))
+    status = cli.main(["run", str(smoke_file), "--scale", repr(scale), "--out", str(out),
                        "--no-progress"])
     assert status == 0, capsys.readouterr().err
     results = json.loads((out / "results.json").read_text())
@@ -149,6 +147,11 @@ def test_scale_multiplies_bed_scale_only():
     assert scale_scenario(explicit, 0.1) == explicit
     with pytest.raises(InputError, match="--scale"):
         scale_scenario(raw, 1.5)
+    # 75 mm x sqrt(0.5 F) must stay >= 4 diameters of the default 1 mm spheres
+    least = (4 * 1e-3 / (0.075 * 0.5**0.5)) ** 2
+    assert min_scale(raw) == pytest.approx(least)
+    with pytest.raises(InputError, match=f"use at least {least:.3g}"):
+        scale_scenario(raw, 0.5 * least)
 
 
 def test_flow_analysis_pools_particles_in_the_control_volume(tmp_path):

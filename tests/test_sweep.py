@@ -45,7 +45,8 @@ SCORES_4_14 = [[0.42, 0.57, 0.33, 0.37], [0.20, 0.33, 0.19, 0.21], [0.19, 0.28, 
                [0.27, 0.36, 0.42, 0.50], [0.25, 0.57, 0.58, 0.58], [0.26, 0.17, 0.20, 0.21],
                [0.75, 0.42, 0.43, 0.43], [0.58, 0.75, 0.70, 0.73], [0.25, 0.25, 0.25, 0.25]]
 
-# Tables 4.20-4.22 (deltas) and 4.23-4.25 (scores; no FOM_3): rows N_t, L_t, O_t, G_t, I_t, V_t, R_t.
+# Tables 4.20-4.22 (deltas) and 4.23-4.25 (scores; no FOM_3):
+# rows N_t, L_t, O_t, G_t, I_t, V_t, R_t.
 DELTAS_4_20 = [[0.0953, 0.0059, 0.0273, 0.0688], [0.0414, 0.0058, -0.0172, -0.0125],
                [0.613, 0.1721, 0.3702, 0.735], [-0.3095, -0.0215, -0.1233, -0.2207],
                [-0.0872, 0.0288, 0.0555, 0.0695], [0.1204, 0.019, 0.0024, 0.0195],
@@ -224,7 +225,8 @@ def test_parameter_expressions_move_several_fields():
     from twin.sweep_config import evaluate
 
     assert evaluate("(6.5 + x / 2) / 1000", 2) == pytest.approx(0.0075)
-    assert evaluate("-x * 2 * pi / 60 * cos(radians(45))", 2000) == pytest.approx(-148.096, abs=1e-3)
+    rpm = evaluate("-x * 2 * pi / 60 * cos(radians(45))", 2000)
+    assert rpm == pytest.approx(-148.096, abs=1e-3)
     assert evaluate("x", 6) == 6 and isinstance(evaluate("x", 6), int)  # kept as given
     with pytest.raises(Exception, match="only numbers"):
         evaluate("__import__('os').getcwd()", 1)

@@ -1,4 +1,4 @@
-"""The optional ``analysis:`` block of a ``kind: dem`` scenario: §4.3.1.2 flow metrics into results.
+"""The ``analysis:`` block of a ``kind: dem`` scenario: §4.3.1.2 flow metrics into results.json.
 
 ``analysis: {flow: {volume: {type: box, min_m: [...], max_m: [...]}, start_s: 0.5}}`` pools the
 particles inside the control volume over every saved frame from `start_s` on and writes, for

@@ -1,4 +1,4 @@
-"""Resumable runs: atomic checkpoints of named arrays plus JSON metadata, and a clean stop on SIGINT.
+"""Resumable runs: atomic checkpoints of named arrays plus JSON metadata, a clean stop on SIGINT.
 
 A runner's stepping loop uses it like this::
 
@@ -42,7 +42,8 @@ class Interrupted(Exception):
         self.directory = directory
         self.time_s = time_s
         self.step = step
-        super().__init__(f"interrupted at t = {time_s:.6g} s (step {step}); checkpoint in {directory}")
+        super().__init__(
+            f"interrupted at t = {time_s:.6g} s (step {step}); checkpoint in {directory}")
 
 
 @dataclass(frozen=True)
@@ -115,7 +116,8 @@ class Checkpointer:
             and time.monotonic() - self._last_wall >= self.wall_interval_s
         )
 
-    def save(self, time_s: float, step: int, arrays: dict[str, np.ndarray], meta: dict | None = None):
+    def save(self, time_s: float, step: int, arrays: dict[str, np.ndarray],
+             meta: dict | None = None) -> None:
         """Write the checkpoint atomically (and a readable ``checkpoint.json`` beside it)."""
         record = dict(meta or {})
         record.update(time_s=float(time_s), step=int(step), saved_unix_s=time.time())

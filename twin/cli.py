@@ -67,7 +67,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("file", help="sweep scenario YAML file or library name")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="address of an existing Dask scheduler (default: an embedded local cluster)")
+                   help="address of an existing Dask scheduler (default: an embedded cluster)")
     p.add_argument("--out", type=Path,
                    help="sweep directory (default runs/<name>; an existing one is resumed)")
     p.add_argument("--scale", type=float, metavar="F", help="--scale passed to every point")
@@ -213,7 +213,8 @@ def cmd_bench(args) -> int:
     return 0
 
 
-COMMANDS = {"validate": cmd_validate, "list": cmd_list, "schema": cmd_schema, "run": cmd_run, "mistral": cmd_mistral,
+COMMANDS = {"validate": cmd_validate, "list": cmd_list, "schema": cmd_schema, "run": cmd_run,
+            "mistral": cmd_mistral,
             "sweep": cmd_sweep, "bench": cmd_bench}
 
 

@@ -1,4 +1,4 @@
-"""The optional ``experiment:`` block of a ``kind: dem`` scenario: the virtual measurements of §4.3.1.5.
+"""The ``experiment:`` block of a ``kind: dem`` scenario: the virtual measurements of §4.3.1.5.
 
 * ``type: drop_test`` (eq. 4.30, ``e = v'/v``): the scenario's DEM run is an ordinary one (a
   sphere falling onto a plane wall); afterwards the vertical speed before and after the first

@@ -1,4 +1,4 @@
-"""Progress bar for simulation loops: simulated time, particle count and particle-steps per second."""
+"""Progress bar for simulation loops: simulated time, particle count, particle-steps per second."""
 
 from __future__ import annotations
 

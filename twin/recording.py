@@ -185,7 +185,7 @@ class Recorder:
         return None
 
     def log_bodies(self, time_s: float, data) -> None:
-        """Transforms of every body relative to its parent, from MuJoCo `data` (after mj_kinematics)."""
+        """Transforms of every body relative to its parent, from `data` (after mj_kinematics)."""
         self._time(time_s)
         m = self.model
         for body in range(1, m.nbody):
@@ -193,7 +193,8 @@ class Recorder:
             rot_parent = data.xmat[parent].reshape(3, 3)
             rot_local = rot_parent.T @ data.xmat[body].reshape(3, 3)
             translation = rot_parent.T @ (data.xpos[body] - data.xpos[parent])
-            self.rec.log(self.paths[body], rr.Transform3D(translation=translation, mat3x3=rot_local))
+            self.rec.log(self.paths[body],
+                         rr.Transform3D(translation=translation, mat3x3=rot_local))
 
     def log_particles(
         self,
@@ -232,7 +233,8 @@ class Recorder:
         return True
 
     def log_force(
-        self, time_s: float, name: str, point_m: np.ndarray, force_N: np.ndarray, scale_m_per_N: float
+        self, time_s: float, name: str, point_m: np.ndarray, force_N: np.ndarray,
+        scale_m_per_N: float,
     ) -> None:
         """An arrow ``world/forces/<name>`` from `point_m` along `force_N` x `scale_m_per_N`."""
         self._time(time_s)
@@ -244,7 +246,8 @@ class Recorder:
 
     def log_scalars(self, time_s: float, values: Mapping[str, float | np.ndarray],
                     series: Mapping[str, list[str]] | None = None) -> None:
-        """Scalar time series: ``values["wrist_ft/force_N"] = [fx, fy, fz]`` -> ``plots/wrist_ft/force_N``.
+        """Scalar time series: ``values["wrist_ft/force_N"] = [fx, fy, fz]`` is logged at
+        ``plots/wrist_ft/force_N``.
 
         `series` names the components of a multi-valued entry once (``["x", "y", "z"]``).
         """
@@ -310,7 +313,7 @@ def record_particle_file(
 
 
 def summarise(path: str | Path) -> dict[str, dict]:
-    """What a recording holds: entity path -> ``{"static": bool, "frames": n, "components": [...]}``.
+    """What a recording holds: entity -> ``{"static": bool, "frames": n, "components": [...]}``.
 
     `frames` counts the distinct ``sim_time`` values at which the entity was logged.
     """

@@ -1,4 +1,4 @@
-"""One directory per run: resolved scenario, overrides, versions, log and atomically written results."""
+"""One directory per run: the scenario, overrides, versions, log and atomically written results."""
 
 from __future__ import annotations
 
@@ -167,7 +167,8 @@ class RunDir:
         """The ``scenario.yaml`` mapping and ``run.json`` record of an existing run directory."""
         for name in (SCENARIO_NAME, RUN_INFO_NAME):
             if not self.file(name).is_file():
-                raise FileNotFoundError(f"{self.file(name)}: missing; is {self.path} a run directory?")
+                raise FileNotFoundError(
+                    f"{self.file(name)}: missing; is {self.path} a run directory?")
         scenario = yaml.safe_load(self.file(SCENARIO_NAME).read_text())
         info = json.loads(self.file(RUN_INFO_NAME).read_text())
         return scenario, info

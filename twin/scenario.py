@@ -1,4 +1,4 @@
-"""Scenario files: the top-level schema (kind, name, description, reference) and the per-kind blocks.
+"""Scenario files: the top-level schema (kind, name, description, reference) and per-kind blocks.
 
 A scenario is one YAML mapping::
 
@@ -61,7 +61,8 @@ class NotAvailable(InputError):
     """A scenario kind whose implementation is not in this checkout yet."""
 
     def __init__(self, kind: str, missing: str):
-        super().__init__("kind", f"scenario kind '{kind}' is not available yet ({missing} is missing)")
+        super().__init__("kind",
+                         f"scenario kind '{kind}' is not available yet ({missing} is missing)")
 
 
 @block
@@ -201,13 +202,15 @@ def probe_dem(raw_dem: dict) -> None:
     from dem.simulation import Simulation
 
     probe = copy.deepcopy(raw_dem)
-    bed = probe.get("particles", {}).get("bed") if isinstance(probe.get("particles"), dict) else None
+    particles = probe.get("particles")
+    bed = particles.get("bed") if isinstance(particles, dict) else None
     if isinstance(bed, dict):
         from dem.beds import BedConfig
 
         config = load(BedConfig, bed, "dem.particles.bed")
         far = 1.0e3
-        probe["particles"] = {"explicit": [{"material": config.material, "radius_m": config.radius_m,
+        probe["particles"] = {"explicit": [{"material": config.material,
+                                            "radius_m": config.radius_m,
                                             "position_m": [far, far, far]}]}
         probe.pop("domain", None)
     Simulation.from_dict(probe)
@@ -230,7 +233,8 @@ def resolve_path(name_or_path: str | Path, directory: Path = LIBRARY_DIR) -> Pat
     close = difflib.get_close_matches(path.stem, names, n=3)
     hint = f"did you mean {', '.join(close)}? " if close else ""
     available = ", ".join(names) if names else "none"
-    raise InputError("", f"{name_or_path}: no such scenario file or name; {hint}available: {available}")
+    raise InputError("", f"{name_or_path}: no such scenario file or name; {hint}"
+                         f"available: {available}")
 
 
 def load_raw(
@@ -267,6 +271,24 @@ def inline_sweep_base(raw: dict, directory: Path) -> None:
         inline_sweep_base(sweep["base"], base_path.parent)
 
 
+#: ``--scale`` may not shrink a bed's footprint below this many particle diameters.
+MIN_FOOTPRINT_DIAMETERS = 4.0
+
+
+def min_scale(raw: dict) -> float:
+    """The smallest ``--scale`` that leaves every bed of `raw` a footprint side of at least
+    :data:`MIN_FOOTPRINT_DIAMETERS` particle diameters (1.0 ... tiny; 0 if it has no bed)."""
+    from dem.beds import BedConfig
+
+    smallest = 0.0
+    for bed in _beds(raw):
+        config = load(BedConfig, bed, "dem.particles.bed")
+        side = min(config.length_m, config.width_m) * math.sqrt(config.scale)
+        needed = MIN_FOOTPRINT_DIAMETERS * 2.0 * config.radius_m / side
+        smallest = max(smallest, needed**2)
+    return smallest
+
+
 def scale_scenario(raw: dict, factor: float) -> dict:
     """A copy of `raw` shrunk by `factor` in particle count, for quick looks (``--scale F``).
 
@@ -279,10 +301,16 @@ def scale_scenario(raw: dict, factor: float) -> dict:
     not changed.
 
     Raises:
-        InputError: if `factor` is not in (0, 1].
+        InputError: if `factor` is not in (0, 1], or leaves a bed footprint narrower than
+            :data:`MIN_FOOTPRINT_DIAMETERS` particle diameters (the message gives the least F).
     """
     if not (isinstance(factor, (int, float)) and 0 < factor <= 1 and math.isfinite(factor)):
         raise InputError("--scale", f"{factor!r} is out of range; allowed: 0 < F <= 1")
+    least = min_scale(raw)
+    if factor < least * (1 - 1e-6):  # tolerate the least F printed to 6 digits
+        raise InputError("--scale", f"{factor:g} leaves a bed footprint narrower than "
+                                    f"{MIN_FOOTPRINT_DIAMETERS:g} particle diameters; "
+                                    f"use at least {least:.3g}")
     scaled = copy.deepcopy(raw)
     for bed in _beds(scaled):
         current = bed.get("scale", 1.0)

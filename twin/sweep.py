@@ -1,4 +1,4 @@
-"""Sensitivity sweeps on Dask distributed, with the delta-value and figure-of-merit scoring of §4.3.1.3.
+"""Sensitivity sweeps on Dask distributed, scored by delta values and figures of merit (§4.3.1.3).
 
 A ``kind: sweep`` scenario varies fields of a base scenario one at a time (tables 4.6-4.7 and
 4.18-4.19) and/or over a full factorial. Points that coincide (every set's baseline run) are run
@@ -237,7 +237,8 @@ def _client(scheduler: str | None, workers: int):
         try:
             return Client(scheduler, timeout="10s"), None
         except (OSError, TimeoutError) as exc:
-            raise InputError("--scheduler", f"cannot reach Dask scheduler {scheduler}: {exc}") from None
+            raise InputError("--scheduler",
+                             f"cannot reach Dask scheduler {scheduler}: {exc}") from None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=False,
                            dashboard_address=None)
     return Client(cluster), cluster
@@ -348,7 +349,8 @@ def _figure(record: dict | None, path: str) -> float:
     if record is None:
         return math.nan
     value = get_dotted(record["results"], path)
-    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else math.nan
+    number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    return float(value) if number else math.nan
 
 
 def sensitivity(config: SweepConfig, points: list[Point], done: dict[str, dict]):
@@ -438,10 +440,8 @@ def write_tables(config: SweepConfig, points: list[Point], done: dict[str, dict]
                                     for lab, row in zip(labels, entry["scores"])])
     global_stat = config.scoring.global_statistic
     names = [n for n, e in table.items() if global_stat in e["statistics"]]
-    rows = []
-    for i, lab in enumerate(labels):
-        rows.append([lab, *(_fmt(table[n]["scores"][i, table[n]["statistics"].index(global_stat)], 2)
-                            for n in names)])
+    columns = [table[n]["scores"][:, table[n]["statistics"].index(global_stat)] for n in names]
+    rows = [[lab, *(_fmt(column[i], 2) for column in columns)] for i, lab in enumerate(labels)]
     written += _write_table(out, "scores_global",
                             f"Global sensitivity scores ({global_stat} of each metric)",
                             ["Parameter", *names], rows)

@@ -1,4 +1,4 @@
-"""Schema of the ``sweep:`` block: base scenario, one-at-a-time sets, factorial axes, figures of merit.
+"""Schema of the ``sweep:`` block: base scenario, one-at-a-time sets, factorial axes, metrics.
 
 Example (the DEM-parameter sensitivity analysis of §4.3.1.3, tables 4.6-4.7)::
 
@@ -7,12 +7,13 @@ Example (the DEM-parameter sensitivity analysis of §4.3.1.3, tables 4.6-4.7)::
     sweep:
       base: dual_rasp_free_flow_1g.yaml          # relative to this file, or the mapping inline
       one_at_a_time:
-        - {code: AS, label: "Particle Young's modulus (E_p)", field: dem.materials.particle.youngs_modulus_Pa,
-           values: [1.0e+8, 1.0e+9, 1.0e+10], np: 8}
+        - {code: AS, label: "Particle Young's modulus (E_p)",
+           field: dem.materials.particle.youngs_modulus_Pa, values: [1.0e+8, 1.0e+9, 1.0e+10],
+           np: 8}
         ...
       metrics:
         - name: velocity magnitude
-          kind: velocity                          # FOM_2a of eq. 4.24 (m/s); angle: FOM_2b, eq. 4.25
+          kind: velocity                # FOM_2a of eq. 4.24 (m/s); angle: FOM_2b, eq. 4.25
           statistics: {average: flow.speed_mps.mean, p25: flow.speed_mps.p25, ...}
 """
 
