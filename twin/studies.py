@@ -77,7 +77,7 @@ class ScoopSize:
 SCOOP_SIZES = {
     "ci": ScoopSize(
         radius_m=0.0012, youngs_modulus_Pa=1.0e6, dem_dt_s=1.0e-4, mujoco_dt_s=2.0e-3,
-        servo_frequency_hz=35.0, bed_depth_m=0.012, channel_width_m=0.020,
+        servo_frequency_hz=35.0, bed_depth_m=0.009, channel_width_m=0.024,
         note="2.4 mm grains: resolution Γ = 6 mm scoop height / 2.4 mm = 2.5 (eq. 4.22, the "
              "lowest allowed); E = 1 MPa (1/100 of table 4.39) for a 1e-4 s step (0.28 of "
              "the Rayleigh step); 2 ms MuJoCo step, 35 Hz servos (2π f dt = 0.44 < 0.5)"),
