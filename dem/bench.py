@@ -2,7 +2,7 @@
 
 The bed is either read from ``bed_file`` (``position_m[N,3]``, ``radius_m[N]``, ``box_m`` =
 [xmin, xmax, ymin, ymax, zmin], e.g. a ``dem.beds`` cache file, so another engine can be timed on
-the same state) or, by default, laid out as touching columns (square lattice, 6 contacts per
+the same state; particles are renumbered in cell order for memory locality) or, by default, laid out as touching columns (square lattice, 6 contacts per
 particle like a random bed) sagging under gravity onto the floor: it takes seconds to build where
 settling a poured 100,000-particle bed takes an hour on two cores.  Timing covers stepping only,
 after a warm-up call that includes the JIT compilation (``warmup_s``).
@@ -58,6 +58,13 @@ def lattice_bed(n: int, radius_m: float = RADIUS_M, height_layers: int = 30):
     return position, np.full(n, radius_m), box
 
 
+def cell_order(position_m: np.ndarray, cell_m: float) -> np.ndarray:
+    """Permutation listing particles cell by cell (z, then y, then x), so that neighbours in
+    space are near in memory; a poured bed is ordered by height only."""
+    cells = np.floor((position_m - position_m.min(axis=0)) / cell_m).astype(np.int64)
+    return np.lexsort((position_m[:, 0], cells[:, 0], cells[:, 1], cells[:, 2]))
+
+
 def build(position_m, radius_m, box_m, dt_s: float = DT_S) -> Simulation:
     """Simulation of the bed with table 4.16 materials in the box's floor and four side walls."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -83,6 +90,8 @@ def run_bench(particles: int = 20_000, threads: int = 1, steps: int = 200,
     if bed_file is not None:
         with np.load(bed_file) as data:
             position, radius, box = data["position_m"], data["radius_m"], data["box_m"]
+        order = cell_order(position, 2.0 * float(np.max(radius)))
+        position, radius = position[order], radius[order]
     else:
         position, radius, box = lattice_bed(particles)
     numba.set_num_threads(int(threads))

@@ -49,6 +49,9 @@ def kick_status(position_m, velocity_mps, angular_velocity_radps, force_N, torqu
         for k in range(3):
             velocity_mps[i, k] += force_N[i, k] * inv_m
             angular_velocity_radps[i, k] += torque_Nm[i, k] * inv_i
+        if not (math.isfinite(position_m[i, 0]) and math.isfinite(position_m[i, 1])
+                and math.isfinite(position_m[i, 2])):
+            continue  # left for first_blowup to report, never filed as out of domain
         if not _inside(position_m, i, domain_m):
             status[i] = OUT_OF_DOMAIN
             region_id[i] = -1
@@ -75,14 +78,16 @@ def _inside(position_m, i, box):
 
 
 @njit(cache=True)
-def first_blowup(velocity_mps, angular_velocity_radps, overlap_ratio, active, max_ratio):
-    """First particle with a non-finite velocity (code 1) or an overlap ratio above
+def first_blowup(position_m, velocity_mps, angular_velocity_radps, overlap_ratio, active,
+                 max_ratio):
+    """First particle with a non-finite position or velocity (code 1) or an overlap ratio above
     `max_ratio` (code 2); returns (code, particle), (0, -1) when all is well."""
     for i in range(velocity_mps.shape[0]):
         if not active[i]:
             continue
         for k in range(3):
-            if not (math.isfinite(velocity_mps[i, k]) and math.isfinite(angular_velocity_radps[i, k])):
+            if not (math.isfinite(velocity_mps[i, k]) and math.isfinite(angular_velocity_radps[i, k])
+                    and math.isfinite(position_m[i, k])):
                 return 1, i
         if overlap_ratio[i] > max_ratio:
             return 2, i

@@ -346,7 +346,7 @@ class Simulation:
             term.add_forces(s, s.force_N, s.torque_Nm)
         self._kick_status()
         self.step_count += 1
-        code, particle = first_blowup(s.velocity_mps, s.angular_velocity_radps,
+        code, particle = first_blowup(s.position_m, s.velocity_mps, s.angular_velocity_radps,
                                       self.overlap_ratio, self.active,
                                       self.config.blowup_overlap_ratio)
         if code:

@@ -41,8 +41,8 @@ def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_vel
         kick_status(position_m, velocity_mps, angular_velocity_radps, force_N, torque_Nm,
                     mass_kg, inertia_kgm2, active, contact_count, status, region_id, domain_m,
                     region_m, dt_s)
-        code, particle = first_blowup(velocity_mps, angular_velocity_radps, overlap_ratio,
-                                      active, max_overlap_ratio)
+        code, particle = first_blowup(position_m, velocity_mps, angular_velocity_radps,
+                                      overlap_ratio, active, max_overlap_ratio)
         if code != 0:
             return s + 1, code + 1, particle
     return n_steps, DONE, -1

@@ -157,6 +157,25 @@ def test_blowup_reports_step_time_and_particle():
     assert error.value.time_s == pytest.approx(error.value.step * sim.dt_s)
 
 
+class NaNForce:
+    """A broken force term: particle 1 gets a NaN force at the first step."""
+
+    def add_forces(self, state, force_N, torque_Nm):
+        force_N[1, 0] = np.nan
+
+
+def test_nan_stops_the_run_instead_of_leaving_the_domain():
+    raw = heap(n_side=2, layers=1)
+    raw["domain"] = {"min_m": [-0.01, -0.01, -0.01], "max_m": [0.01, 0.01, 0.01]}
+    sim = Simulation.from_dict(raw)
+    sim.add_force_term(NaNForce())
+    with pytest.raises(BlowUpError) as error:
+        sim.step(5)
+    assert error.value.particle == 1 and error.value.step == 1
+    assert "non-finite" in error.value.reason
+    assert sim.state.status[1] != OUT_OF_DOMAIN
+
+
 def test_run_dem_scenario_writes_frames_and_results(tmp_path):
     raw = {"kind": "dem", "name": "pile", "dem": heap(n_side=2, layers=2),
            "output": {"interval_s": 5e-5}}
