@@ -138,7 +138,7 @@ def _figures(run_dir: Path) -> dict:
     return {k: v for k, v in _results(run_dir).items() if k not in TIMING_KEYS}
 
 
-def test_dem_run_killed_then_resumed_equals_clean_run(tmp_path):
+def test_dem_run_killed_or_interrupted_then_resumed_equals_clean_run(tmp_path):
     from twin.runners import resumable
     from twin.scenario import NotAvailable
 
@@ -160,3 +160,16 @@ def test_dem_run_killed_then_resumed_equals_clean_run(tmp_path):
     resumed = _twin("run", "--resume", str(killed))
     assert resumed.wait(timeout=600) == 0, resumed.stderr.read()
     assert _figures(killed) == _figures(clean)
+
+    # Ctrl-C: checkpoint, one line telling how to resume, exit 130; the resume ends the same
+    stopped = tmp_path / "stopped"
+    process = _twin("run", *args, "--out", str(stopped))
+    _wait_for(stopped / "checkpoint" / "checkpoint.npz", timeout_s=600)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    if (stopped / "results.json").exists():
+        pytest.skip("the run finished before it could be interrupted")
+    assert process.returncode == 130, stderr
+    assert f"resume with: twin run --resume {stopped}" in stderr and "Traceback" not in stderr
+    assert _twin("run", "--resume", str(stopped)).wait(timeout=600) == 0
+    assert _figures(stopped) == _figures(clean)
