@@ -1,4 +1,4 @@
-"""Coupling overhead of a Dual-Rasp twin step: everything outside ``Simulation.step`` as % of a step.
+"""Coupling overhead of a Dual-Rasp twin step: all outside ``Simulation.step``, as % of a step.
 
 A 20,000-particle lattice bed (1 mm spheres, table 4.31 materials) under two counter-rotating
 Dual-Rasp cutters (tables 4.3, 4.30; 2000 RPM, plunging 2 mm/s) on a plunge carriage; particles
@@ -81,7 +81,8 @@ def lattice_bed(n_particles: int) -> np.ndarray:
         u, v = position[:, 0] - x, CUTTER_Z_M - position[:, 2]
         rho, theta = np.hypot(u, v), np.arctan2(v, u)
         off = (theta + np.pi / 6) % (np.pi / 3) - np.pi / 6  # angle to the nearest tooth
-        in_tooth = (rho * np.cos(off) < 0.0065 + margin) & (rho * np.abs(np.sin(off)) < 0.0005 + margin)
+        in_tooth = ((rho * np.cos(off) < 0.0065 + margin)
+                    & (rho * np.abs(np.sin(off)) < 0.0005 + margin))
         keep &= (rho > 0.0035 + margin) & ~in_tooth
     position = position[keep]
     nearest = np.argsort(np.abs(position[:, 0]) + np.abs(position[:, 1]), kind="stable")
@@ -152,7 +153,8 @@ def main() -> None:
     print(f"particles {sim.n_particles}, DEM dt {sim.dt_s:.3g} s, {coupler.substeps} sub-steps "
           f"per MuJoCo step of {model.opt.timestep:.3g} s, {args.steps} steps timed")
     print(f"step {1e3 * total / args.steps:.3f} ms: DEM {1e3 * timed.step_s / args.steps:.3f} ms, "
-          f"coupling overhead {1e6 * overhead / args.steps:.1f} us = {100 * overhead / total:.3f} %")
+          f"coupling overhead {1e6 * overhead / args.steps:.1f} us = "
+          f"{100 * overhead / total:.3f} %")
     speed = float(np.linalg.norm(sim.state.velocity_mps, axis=1).max())
     print(f"cutter forces at the last step: {force.round(6).tolist()} N; fastest particle "
           f"{speed:.3g} m/s")

@@ -1,4 +1,4 @@
-"""MuJoCo–DEM coupling: frames, load transfer, servo tracking, bit-exactness and momentum balance."""
+"""MuJoCo–DEM coupling: frames, load transfer, servo tracking, bit-exactness, momentum balance."""
 
 import math
 

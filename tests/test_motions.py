@@ -93,7 +93,8 @@ def test_counter_rotating_spin_reaches_2000_rpm(model):
                       "duration_s": 1.0, "ramp_s": 0.1}])
     omega = 2000 * 2 * math.pi / 60
     _, qd, _ = p.evaluate(0.5)
-    left, right = p.joint_names.index("cutter_left_joint"), p.joint_names.index("cutter_right_joint")
+    left = p.joint_names.index("cutter_left_joint")
+    right = p.joint_names.index("cutter_right_joint")
     assert qd[left] == pytest.approx(omega) and qd[right] == pytest.approx(-omega)
     q, qd, _ = p.evaluate(2.0)
     # Spin-up and spin-down ramps together lose one ramp of angle: omega * (T - ramp).

@@ -7,23 +7,25 @@ One MuJoCo step of ``Coupler.step``:
 3. The pose and twist of every particle-touching body frame go to its DEM mesh
    (``Simulation.set_mesh_motion``); the DEM advances ``substeps`` sub-steps, an integer ratio of
    the two time steps (:func:`substep_ratio`), so both clocks stay equal.
-4. The net particle force F and torque τ_o about the mesh origin o (averaged over the sub-steps)
-   go into ``data.xfrc_applied``, which acts at the body's centre of mass c: τ_c = τ_o + (o − c) × F.
+4. The net particle force F and torque τ_o about the mesh origin o (averaged over the
+   sub-steps) go into ``data.xfrc_applied``, which acts at the body's centre of mass c:
+   τ_c = τ_o + (o − c) × F.
    They then travel through the joints and actuators into the arm's F/T sensors and the lander.
 5. ``mj_step2``: actuation, constraints, integration to t + dt.
 
-Prescribed joints follow their trajectories by stiff position control, not kinematically: overwriting
-qpos would bypass the dynamics, so the actuator torques that carry the particle loads into the
-arm, its F/T sensors and the footpads would be missing. Each prescribed joint's position actuator
-gets kp = I (2π f_s)² and kv = 2 ζ I (2π f_s) from the joint's inertia I (diagonal of the
-joint-space inertia at the initial pose), i.e. a servo of bandwidth f_s (default 200 Hz, 18 times
-the highest disturbance frequency of table 4.41, so the tracking error of the 11 Hz line is
-(11/200)² ≈ 0.3 % without feed-forward) and damping ratio ζ (default 1). The control is
-ctrl = q* + (kv q̇* + I q̈*) / kp, which turns MuJoCo's ``kp (ctrl − q) − kv q̇`` into PD tracking with
-velocity and acceleration feed-forward. The model must use ``integrator="implicitfast"`` (the kv
-term is then implicit; with Euler kp = 5e4 diverges), and 2π f_s dt must stay below 0.5. The
-servo actuators' control limits are lifted (the feed-forward may leave the joint range, the joint
-limit itself still holds).
+Prescribed joints follow their trajectories by stiff position control, not kinematically:
+overwriting qpos would bypass the dynamics, so the actuator torques that carry the particle
+loads into the arm, its F/T sensors and the footpads would be missing. Each prescribed joint's
+actuator (position, velocity or general, with fixed gain and affine bias) is turned into a
+servo with kp = I (2π f_s)² and kv = 2 ζ I (2π f_s) from the joint's inertia I (diagonal of the
+joint-space inertia at the initial pose): bandwidth f_s (default 200 Hz, 18 times the highest
+disturbance frequency of table 4.41, so the tracking error of the 11 Hz line is (11/200)² ≈
+0.3 % without feed-forward), damping ratio ζ (default 1). The control is
+ctrl = q* + (kv q̇* + I q̈*) / kp, which turns MuJoCo's ``kp (ctrl − q) − kv q̇`` into PD
+tracking with velocity and acceleration feed-forward. A load torque τ lags the joint by
+τ / kp. The model must use ``integrator="implicitfast"`` (the kv term is then implicit; with
+Euler kp = 5e4 diverges), and 2π f_s dt must stay below 0.5. The servos' control limits are
+lifted (the feed-forward may leave the joint range; the joint limit itself still holds).
 
 Gathering is batched: every coupled body's pose and velocity come from one fancy-indexed numpy
 update per step (body-frame origin velocity from ``cvel`` at the subtree COM, equal to
@@ -134,7 +136,7 @@ class ServoDrive:
                     held.append(n)
         held_ids = [model.joint(n).id for n in held]
         self.joint_names = plan.joint_names + held
-        """Servoed joints: the plan's, then those only held (and disturbed) at their initial pose."""
+        """Servoed joints: the plan's, then those only held (and disturbed) at the start pose."""
         joint_ids = np.concatenate([plan.joint_ids, np.array(held_ids, dtype=np.int64)])
         self.qpos_adr = model.jnt_qposadr[joint_ids]
         self.dof_adr = model.jnt_dofadr[joint_ids]
@@ -230,7 +232,7 @@ class Coupler:
         self._local_quat[on_site] = model.site_quat[sites[on_site]]
         self._coupled = np.unique(self.body_ids)
         self.wrench = np.zeros((len(bodies), 6))
-        """Last particle wrench per coupled mesh: force (N) and torque about the mesh origin (N m)."""
+        """Last particle wrench per coupled mesh: force (N), torque about the mesh origin (N m)."""
         self.applied_impulse_Ns = np.zeros(3)
         """Σ F dt over all steps of the particle forces applied to the tool bodies, N s."""
         self.footpads = [_name_id(model, mujoco.mjtObj.mjOBJ_GEOM, g, f"{path}.coupling."
@@ -278,7 +280,7 @@ class Coupler:
         self.applied_impulse_Ns += force.sum(axis=0) * self.model.opt.timestep
 
     def footpad_forces(self) -> np.ndarray:
-        """Contact force on each footpad geom from everything it touches, world frame, float64[P,3] N.
+        """Contact force on each footpad geom from all it touches, world frame, float64[P,3] N.
 
         Valid after ``mj_step2`` (the contact forces of the step just taken).
         """

@@ -1,4 +1,4 @@
-"""Arm vibration disturbances per motion phase, scaled with gravity through the arm stiffness (§4.4.1).
+"""Arm vibration disturbances per motion phase, scaled with gravity via the arm stiffness (§4.4.1).
 
 Each phase carries an acceleration disturbance a(t) = A sin(ωt + φ) (eq. 4.31) with the peak
 amplitude and frequency measured on IBARM at 1 g (table 4.41), integrated to the position
@@ -65,7 +65,7 @@ def _table_4_41() -> dict:
 
 @block
 class DisturbanceConfig:
-    """Switchable gravity-scaled arm disturbance effect (§4.4.1); fitted by sim-to-real diagnosis."""
+    """Switchable gravity-scaled arm disturbance effect (§4.4.1); fitted by sim-to-real work."""
 
     enabled: bool = spec("superimpose the disturbances on the tool motion", default=False)
     stiffness_scaling_exponent: float = spec(
@@ -104,9 +104,10 @@ class DisturbanceModel:
     def __init__(self, config: DisturbanceConfig, windows: list, gravity_mps2: float,
                  path: str = "twin.effects.disturbances"):
         if gravity_mps2 <= 0:
-            raise InputError(path, f"gravity magnitude must be > 0 to scale the arm, got {gravity_mps2}")
+            raise InputError(path, f"gravity must be > 0 to scale the arm, got {gravity_mps2}")
         self.config = config
-        self.stiffness_ratio = (gravity_mps2 / EARTH_GRAVITY_MPS2) ** config.stiffness_scaling_exponent
+        exponent = config.stiffness_scaling_exponent
+        self.stiffness_ratio = (gravity_mps2 / EARTH_GRAVITY_MPS2) ** exponent
         self.frequency_scale = (config.natural_frequency_hz / IBARM_NATURAL_FREQUENCY_HZ
                                 * math.sqrt(self.stiffness_ratio))
         self.natural_frequency_hz = config.natural_frequency_hz * math.sqrt(self.stiffness_ratio)

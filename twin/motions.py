@@ -44,7 +44,7 @@ class Translate:
 
 @block
 class Rotate:
-    """Turn a hinge joint by ``angle_deg`` at ``rate_degps`` (scooping arc, deposit, guide, door)."""
+    """Turn a hinge joint by ``angle_deg`` at ``rate_degps`` (scoop arc, deposit, guide, door)."""
 
     type: Literal["rotate"] = spec("phase type")
     name: str = spec("phase name (disturbances and loss per phase refer to it)")
@@ -121,7 +121,8 @@ class MotionPlan:
         self.initial_q = qpos0[self.qpos_adr].copy()
         table = np.array([r[:-1] for r in rows], dtype=float).reshape(-1, 7)
         self._column = table[:, 0].astype(np.int64)
-        self._start, self._duration, self._ramp, self._peak, self._accel, self._sign = table[:, 1:].T
+        (self._start, self._duration, self._ramp, self._peak, self._accel,
+         self._sign) = table[:, 1:].T
         self._phase_index = [r[-1] for r in rows]
         self.end_s = max((w.end_s for w in self.windows), default=0.0)
         self._check_overlap(phases, path)
@@ -189,7 +190,7 @@ class MotionPlan:
                     f"{path}.{index}",
                     f"phase '{phases[index].name}' drives joint '{self.joint_names[column]}' to "
                     f"{value:.6g} {unit} at t = {ends[row]:.6g} s, outside its range "
-                    f"[{low:.6g}, {high:.6g}] {unit}; reduce the distance/angle or change the start",
+                    f"[{low:.6g}, {high:.6g}] {unit}; reduce the distance/angle or move the start",
                 )
 
 
@@ -219,7 +220,8 @@ def _joint_id(model: mujoco.MjModel, name: str, path: str) -> int:
 
 def _check_type(model: mujoco.MjModel, jid: int, phase, path: str) -> None:
     kind = model.jnt_type[jid]
-    wanted = mujoco.mjtJoint.mjJNT_SLIDE if isinstance(phase, Translate) else mujoco.mjtJoint.mjJNT_HINGE
+    slide, hinge = mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE
+    wanted = slide if isinstance(phase, Translate) else hinge
     if kind != wanted:
         need = "slide" if wanted == mujoco.mjtJoint.mjJNT_SLIDE else "hinge"
         raise InputError(f"{path}.joint", f"a {phase.type} phase needs a {need} joint; "
@@ -241,7 +243,8 @@ def _profile(phase) -> tuple[float, float, float, float]:
     return trapezoid_timing(distance, speed, phase.ramp_s)
 
 
-def trapezoid_timing(distance: float, speed: float, ramp_s: float) -> tuple[float, float, float, float]:
+def trapezoid_timing(distance: float, speed: float, ramp_s: float
+                     ) -> tuple[float, float, float, float]:
     """Timing of a trapezoidal move of `distance` at cruise `speed` with ramps of `ramp_s`.
 
     Returns:

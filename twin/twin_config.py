@@ -1,4 +1,4 @@
-"""Schema of ``kind: twin`` scenarios: the model, its motion phases, effects, coupling and volumes."""
+"""Schema of ``kind: twin`` scenarios: the model, motion phases, effects, coupling and volumes."""
 
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ class CoupledMesh(CoupledBody):
 
 @block
 class CarriedVolume:
-    """A box fixed in a coupled mesh's frame (cup interior, scoop bowl) whose contents are counted."""
+    """A box fixed in a coupled mesh's frame (cup interior, scoop bowl) whose mass is counted."""
 
     mesh: str = spec("coupled mesh whose frame carries the box")
     min_m: Vec3 = spec("lower corner in the mesh frame", unit="m")

@@ -1,10 +1,11 @@
-"""Run a ``kind: twin`` scenario: build the model, the motions and the DEM, step them coupled, record.
+"""Run a ``kind: twin`` scenario: build the model, motions and DEM, step them coupled, record.
 
 Outputs in the run directory: ``particles.npz`` (``particle_frames`` snapshots: t_s[T],
-position_m[T,N,3], velocity_mps[T,N,3], status[T,N], radius_m[N]), ``timeseries.npz`` (every ``record_every`` MuJoCo steps: joint
-states, sensor readings by name, tool wrenches per mesh, footpad contact forces, particle counts
-per status and per DEM region, mass in each carried volume) and the results dict returned to the
-CLI (collected mass and efficiency, mass lost per phase, wall time).
+position_m[T,N,3], velocity_mps[T,N,3], status[T,N], radius_m[N]), ``timeseries.npz`` (every
+``record_every`` MuJoCo steps: joint states, sensor readings by name, tool wrenches per mesh,
+footpad contact forces, particle counts per status and per DEM region, mass in each carried
+volume) and the results dict returned to the CLI (collected mass and efficiency, mass lost per
+phase, peak tool forces, wall time).
 
 Collection efficiency = collected mass / mobilised mass, where a particle is mobilised once it is
 more than one diameter away from where it started (the excavated sample).
@@ -45,7 +46,7 @@ def build_model(config, path: str = "twin.model") -> mujoco.MjModel:
     try:
         from twin import model_builders
     except ModuleNotFoundError as exc:
-        raise InputError(f"{path}.builder", f"twin.model_builders is not available ({exc})") from None
+        raise InputError(f"{path}.builder", f"twin.model_builders is missing ({exc})") from None
     builder = getattr(model_builders, config.builder, None)
     if not callable(builder):
         names = [n for n in dir(model_builders) if not n.startswith("_")
@@ -193,7 +194,8 @@ class TwinRun:
             results["disturbance"] = {
                 "stiffness_ratio": self.disturbance.stiffness_ratio,
                 "natural_frequency_hz": self.disturbance.natural_frequency_hz,
-                "frequency_hz": {n: self.disturbance.frequency_hz(n) for n in self.disturbance.names},
+                "frequency_hz": {n: self.disturbance.frequency_hz(n)
+                                 for n in self.disturbance.names},
                 "peak_position_m": {n: self.disturbance.peak_position_m(n)
                                     for n in self.disturbance.names},
             }
@@ -247,7 +249,7 @@ class _Series:
         self.volumes = np.zeros((capacity, len(volumes)))
 
     def add(self, time_s: float) -> None:
-        """Record the step just taken: state at its end (`time_s`), loads and sensors of the step."""
+        """Record the step just taken: state at its end (`time_s`), its loads and sensors."""
         run, k = self.run, self.n
         d = run.data
         self.time_s[k] = time_s
