@@ -151,3 +151,12 @@ def test_record_timeseries_of_a_twin_run(tmp_path):
                    "plots/collected_mass/cup", "world/forces/deck", "world/forces/tool_cutter"):
         assert entities[entity]["frames"] == 5, entity
     assert entities["phase"]["frames"] == 2  # plunge, then retract
+
+
+def test_blueprint_opens_the_key_plots_of_a_run():
+    from twin.recording import key_plot_groups
+
+    arrays = {"time_s": [], "sensor.base_ft_force": [], "sensor.plunge_pos": [],
+              "tool.cutter.force_N": [], "volume.cup.mass_kg": [], "sensor.wrist_ft_torque": []}
+    # F/T sensors first, joint-position sensors left out of the blueprint
+    assert key_plot_groups(arrays) == ("base_ft", "wrist_ft", "tool_wrench", "collected_mass")

@@ -341,6 +341,38 @@ def _plot_key(name: str) -> str:
     return f"{group}/{quantity}" if group else name
 
 
+def timeseries_plots(arrays: Mapping[str, np.ndarray]) -> dict[str, tuple[str, list[str] | None]]:
+    """Plot entity (below ``plots/``) and component names of each time-series key (see
+    :func:`record_timeseries`); keys that are not plotted are left out."""
+    xyz = ["x", "y", "z"]
+    plots: dict[str, tuple[str, list[str] | None]] = {}
+    for key in arrays:
+        kind, _, rest = key.partition(".")
+        if kind == "sensor":
+            plots[key] = (_plot_key(rest), None)
+        elif kind == "tool":
+            mesh, _, quantity = rest.rpartition(".")
+            plots[key] = (f"tool_wrench/{mesh}/{quantity}", xyz)
+        elif kind == "footpad":
+            plots[key] = (f"footpad_loads/{rest.rpartition('.')[0]}", xyz)
+        elif kind == "margin":
+            plots[key] = (f"margins/{rest.replace('.', '/')}", None)
+        elif kind in ("region", "status") and rest.endswith(".count"):
+            plots[key] = (f"particles_per_region/{kind}_{rest[: -len('.count')]}", None)
+        elif kind == "volume" and rest.endswith(".mass_kg"):
+            plots[key] = (f"collected_mass/{rest[: -len('.mass_kg')]}", None)
+    return plots
+
+
+def key_plot_groups(arrays: Mapping[str, np.ndarray]) -> tuple[str, ...]:
+    """The plot groups a twin run's blueprint opens: force-torque sensors (``*_ft``) first, then
+    tool wrenches, footpad loads, margins, particles per region and collected mass."""
+    groups = [entity.split("/")[0] for entity, _ in timeseries_plots(arrays).values()]
+    sensors = [g for g in dict.fromkeys(groups) if g.endswith("_ft")]
+    fixed = ["tool_wrench", "footpad_loads", "margins", "particles_per_region", "collected_mass"]
+    return tuple(sensors + [g for g in fixed if g in groups])
+
+
 def record_timeseries(
     rec: Recorder,
     arrays: Mapping[str, np.ndarray],
@@ -367,23 +399,7 @@ def record_timeseries(
     stride = max(1, int(np.ceil(len(times) / max_frames)))
     model = rec.model
     data = mujoco.MjData(model) if model is not None and "joint_qpos" in arrays else None
-    xyz = ["x", "y", "z"]
-    plots: dict[str, tuple[str, list[str] | None]] = {}
-    for key in arrays:
-        kind, _, rest = key.partition(".")
-        if kind == "sensor":
-            plots[key] = (_plot_key(rest), None)
-        elif kind == "tool":
-            mesh, _, quantity = rest.rpartition(".")
-            plots[key] = (f"tool_wrench/{mesh}/{quantity}", xyz)
-        elif kind == "footpad":
-            plots[key] = (f"footpad_loads/{rest.rpartition('.')[0]}", xyz)
-        elif kind == "margin":
-            plots[key] = (f"margins/{rest.replace('.', '/')}", None)
-        elif kind in ("region", "status") and rest.endswith(".count"):
-            plots[key] = (f"particles_per_region/{kind}_{rest[: -len('.count')]}", None)
-        elif kind == "volume" and rest.endswith(".mass_kg"):
-            plots[key] = (f"collected_mass/{rest[: -len('.mass_kg')]}", None)
+    plots = timeseries_plots(arrays)
     series = {entity: names for entity, names in plots.values() if names}
     frames = 0
     for row in range(0, len(times), stride):

@@ -159,7 +159,7 @@ def twin_outputs(run_dir: RunDir, scenario: Scenario, results: dict) -> None:
     import numpy as np
 
     from twin.plots import plot_timeseries
-    from twin.recording import Recorder, log_particle_file, record_timeseries
+    from twin.recording import Recorder, key_plot_groups, log_particle_file, record_timeseries
     from twin.twin_run import build_model
 
     series = run_dir.file(TIMESERIES_FILE)
@@ -168,8 +168,8 @@ def twin_outputs(run_dir: RunDir, scenario: Scenario, results: dict) -> None:
     model = build_model(scenario.blocks["twin"].model)
     with np.load(series) as data:
         arrays = {k: data[k] for k in data.files}
-    with Recorder(run_dir.file(RECORDING_FILE), model,
-                  application_id=f"twin-{scenario.name}") as rec:
+    with Recorder(run_dir.file(RECORDING_FILE), model, application_id=f"twin-{scenario.name}",
+                  plot_groups=key_plot_groups(arrays)) as rec:
         bodies = {b.mesh: b.body for b in scenario.blocks["twin"].coupling.bodies}
         frames = record_timeseries(rec, arrays, results.get("phases"), tool_bodies=bodies)
         if run_dir.file(PARTICLES_FILE).is_file():
