@@ -6,10 +6,10 @@ Usage::
     sim.step(1000)                                      # BlowUpError if the run turns unphysical
     sim.state.position_m, sim.state.status
 
-Without mesh walls and extra force terms, ``step(n)`` runs all n steps in one compiled call
-(leaving it only to rebuild the neighbour list); otherwise each step returns to Python between
-the particle forces and the second half kick so that meshes (``dem.mesh_contact.MeshWall``) and
-terms (``add_force_term``) can add their forces.  Both paths call the same kernels, and the
+Without extra force terms, ``step(n)`` runs all n steps in one compiled call (leaving it only to
+rebuild the neighbour list), mesh walls included (one ``dem.mesh_contact.MeshSet`` of all of
+them); with terms (``add_force_term``) each step returns to Python between the contact forces
+and the second half kick so that the terms can add theirs.  Both paths call the same kernels, and the
 forces do not depend on when the neighbour list was rebuilt, so ``checkpoint``/``restore``
 continue a run bit for bit.
 """
@@ -88,6 +88,7 @@ class Simulation:
         self.max_radius_m = float(self.state.radius_m.max())
         self.neighbours = NeighbourList(n, config.skin_ratio * self.max_radius_m, self.max_radius_m)
         self.neighbours.build(self.state.position_m, self.state.radius_m, self.active)
+        self._pack_meshes()
         self.terms: list[ForceTerm] = []
         self.step_count = 0
         self._evaluate_forces(0.0)
@@ -189,6 +190,7 @@ class Simulation:
             mesh = MeshWall.from_file(wall.name, wall.file, material_id,
                                       float(self.state.radius_m.max()), wall.scale_to_m)
             self._register_mesh(mesh, here)
+            self._pack_meshes()
         else:
             from dem import geometry
 
@@ -202,13 +204,25 @@ class Simulation:
                 raise InputError(f"{here}.params", str(error)) from None
             self.add_mesh(wall.name, trimesh_mesh.vertices, trimesh_mesh.faces,
                           self.material_names[material_id], path=here)
-        self.meshes[wall.name].set_motion(wall.position_m, wall.quaternion_wxyz,
-                                          wall.linear_velocity_mps, wall.angular_velocity_radps)
+        self.set_mesh_motion(wall.name, wall.position_m, wall.quaternion_wxyz,
+                             wall.linear_velocity_mps, wall.angular_velocity_radps)
 
     def _register_mesh(self, mesh: Any, here: str) -> None:
         if mesh.name in self.meshes:
             raise InputError(f"{here}.name", f"mesh name {mesh.name!r} is used twice")
         self.meshes[mesh.name] = mesh
+
+    def _pack_meshes(self) -> None:
+        """(Re)pack all mesh walls into one MeshSet, keeping the motion of those already set."""
+        from dem.mesh_contact import MeshSet
+
+        old = getattr(self, "mesh_set", None)
+        kept = {} if old is None else {
+            name: [a[k].copy() for a in old.motion] for k, name in enumerate(old.names)}
+        self.mesh_set = MeshSet(list(self.meshes.values()))
+        self.mesh_set.ensure_particles(self.state.n, float(self.state.radius_m.max()))
+        for name, (position, quaternion, _, linear, angular) in kept.items():
+            self.mesh_set.set_motion(name, position, quaternion, linear, angular)
 
     def _init_time_step(self, config: DemConfig, path: str) -> None:
         self.critical_dt_s = materials.critical_time_step(self.tables, self.state.radius_m,
@@ -272,17 +286,20 @@ class Simulation:
                                   f"{path}.material")
         mesh = MeshWall(name, vertices_m, faces, mat, float(self.state.radius_m.max()))
         self._register_mesh(mesh, path)
+        self._pack_meshes()
 
     def set_mesh_motion(self, name: str, position_m, quaternion_wxyz, linear_velocity_mps,
                         angular_velocity_radps) -> None:
         """Pose and twist of mesh `name`; it moves with that twist until the next call."""
-        self._mesh(name).set_motion(position_m, quaternion_wxyz, linear_velocity_mps,
-                                    angular_velocity_radps)
+        self._mesh(name)
+        self.mesh_set.set_motion(name, position_m, quaternion_wxyz, linear_velocity_mps,
+                                 angular_velocity_radps)
 
     def mesh_wrench(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(force_N[3], torque_Nm[3]) of the particles on mesh `name`, world frame, torque about
         the mesh frame origin, averaged over the steps of the last ``step`` call."""
-        return self._mesh(name).mean_wrench()
+        self._mesh(name)
+        return self.mesh_set.mean_wrench(name)
 
     def _mesh(self, name: str) -> Any:
         if name not in self.meshes:
@@ -298,13 +315,12 @@ class Simulation:
     def step(self, n_steps: int = 1) -> None:
         """Advance `n_steps` steps of dt_s; BlowUpError with step, time and particle on NaN or an
         overlap above ``blowup_overlap_ratio``."""
-        for mesh in self.meshes.values():
-            mesh.reset_wrench()
+        self.mesh_set.reset_wrench()
         threads = numba.get_num_threads()
         if self.n_particles < PARALLEL_MIN_PARTICLES:
             numba.set_num_threads(1)
         try:
-            if self.meshes or self.terms:
+            if self.terms:
                 for _ in range(int(n_steps)):
                     self._python_step()
             else:
@@ -333,15 +349,14 @@ class Simulation:
     def _python_step(self) -> None:
         s, dt = self.state, self.dt_s
         kick_drift(*self._args_state(), dt)
-        for mesh in self.meshes.values():
-            mesh.advance_pose(dt)
+        self.mesh_set.advance(dt)
         if self.neighbours.needs_rebuild(s.position_m, self.active):
             self.neighbours.build(s.position_m, s.radius_m, self.active)
         self._evaluate_forces(dt)
-        for mesh in self.meshes.values():
-            mesh.add_forces(s.position_m, s.velocity_mps, s.angular_velocity_radps, s.radius_m,
-                            s.mass_kg, s.material_id, self.tables.pair_params, dt, s.force_N,
-                            s.torque_Nm, self.max_radius_m)
+        self.mesh_set.add_forces(s.position_m, s.velocity_mps, s.angular_velocity_radps,
+                                 s.radius_m, s.mass_kg, s.material_id, self.active,
+                                 self.tables.pair_params, dt, s.force_N, s.torque_Nm,
+                                 s.contact_count, self.overlap_ratio, self.max_radius_m)
         for term in self.terms:
             term.add_forces(s, s.force_N, s.torque_Nm)
         self._kick_status()
@@ -370,8 +385,8 @@ class Simulation:
                 nl.reverse_slot, nl.pair_out, nl.reference_m,
                 (0.5 * nl.skin_m) ** 2, self.plane_point_m, self.plane_normal,
                 self.plane_material, self.plane_shear, self.plane_roll, self.plane_mask,
-                self.tables.pair_params,
-                self.domain_m, self.region_m, self.config.blowup_overlap_ratio, self.dt_s)
+                self.tables.pair_params, *self._mesh_args(), self.domain_m, self.region_m,
+                self.config.blowup_overlap_ratio, self.dt_s)
             self.step_count += done
             n_steps -= done
             if code == stepper.NEED_REBUILD:
@@ -381,6 +396,10 @@ class Simulation:
                 self._raise_blowup(code, particle)
             else:
                 return
+
+    def _mesh_args(self) -> tuple:
+        m = self.mesh_set
+        return len(m.names), m.geometry, m.motion, m.history, m.wrench
 
     def _raise_blowup(self, code: int, particle: int) -> None:
         s = self.state
@@ -400,9 +419,7 @@ class Simulation:
         rows, cols, shear, roll = self.neighbours.history_entries()
         data.update(pair_i=rows, pair_j=cols, pair_shear=shear, pair_roll=roll,
                     plane_shear=self.plane_shear.copy(), plane_roll=self.plane_roll.copy())
-        for name, mesh in self.meshes.items():
-            for key, value in mesh.checkpoint().items():
-                data[f"mesh.{name}.{key}"] = value
+        data.update({f"mesh.{k}": v for k, v in self.mesh_set.checkpoint().items()})
         return data
 
     def restore(self, data: dict[str, np.ndarray]) -> None:
@@ -419,9 +436,7 @@ class Simulation:
         self.neighbours.build(self.state.position_m, self.state.radius_m, self.active)
         self.neighbours.set_history(data["pair_i"], data["pair_j"], data["pair_shear"],
                                     data["pair_roll"])
-        for name, mesh in self.meshes.items():
-            prefix = f"mesh.{name}."
-            mesh.restore({k[len(prefix):]: v for k, v in data.items() if k.startswith(prefix)})
+        self.mesh_set.restore({k[5:]: v for k, v in data.items() if k.startswith("mesh.")})
 
 
 def _box(box) -> np.ndarray:

@@ -4,6 +4,7 @@ from numba import njit
 
 from dem.forces import particle_forces
 from dem.integrate import first_blowup, kick_drift, kick_status
+from dem.mesh_contact import advance_poses, mesh_forces
 from dem.neighbours import max_displacement2
 
 DONE = 0
@@ -18,9 +19,12 @@ def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_vel
               contact_count, force_N, torque_Nm, overlap_ratio, gravity_mps2, neighbours, count,
               shear, roll, reverse_start, reverse_slot, pair_out, reference_m, half_skin2,
               plane_point_m, plane_normal, plane_material, plane_shear, plane_roll, plane_mask,
-              pair_params,
+              pair_params, n_meshes, mesh_geometry, mesh_motion, mesh_history, mesh_wrench,
               domain_m, region_m, max_overlap_ratio, dt_s):
     """Advance up to `n_steps` steps; stop early when the neighbour list must be rebuilt.
+
+    Mesh walls (the tuples of a ``dem.mesh_contact.MeshSet``, `n_meshes` of them) move with
+    their twist after the drift and add their contacts after the particle forces.
 
     Returns:
         (steps_completed, code, particle): code DONE; NEED_REBUILD (the drift of step
@@ -31,6 +35,8 @@ def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_vel
         if not (s == 0 and resume_after_drift):
             kick_drift(position_m, velocity_mps, angular_velocity_radps, force_N, torque_Nm,
                        mass_kg, inertia_kgm2, active, dt_s)
+            if n_meshes > 0:
+                advance_poses(mesh_motion, dt_s)
             if max_displacement2(position_m, reference_m, active) > half_skin2:
                 return s, NEED_REBUILD, -1
         particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
@@ -38,6 +44,11 @@ def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_vel
                         reverse_start, reverse_slot, pair_out, plane_point_m, plane_normal,
                         plane_material, plane_shear, plane_roll, plane_mask, pair_params, dt_s,
                         force_N, torque_Nm, contact_count, overlap_ratio)
+        if n_meshes > 0:
+            mesh_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
+                        material_id, active, pair_params, dt_s, mesh_geometry, mesh_motion,
+                        mesh_history, mesh_wrench, force_N, torque_Nm, contact_count,
+                        overlap_ratio)
         kick_status(position_m, velocity_mps, angular_velocity_radps, force_N, torque_Nm,
                     mass_kg, inertia_kgm2, active, contact_count, status, region_id, domain_m,
                     region_m, dt_s)

@@ -247,3 +247,23 @@ def test_mesh_wall_from_generator_and_file(tmp_path):
     with pytest.raises(InputError) as error:
         Simulation.from_dict(raw)
     assert error.value.path == "dem.walls.0.generator"
+
+
+def test_mesh_walls_give_the_same_run_compiled_and_step_by_step():
+    trimesh = pytest.importorskip("trimesh")
+    slab = trimesh.creation.box(extents=(0.01, 0.01, 0.002))
+    runs = []
+    for term in (None, NoForce()):
+        raw = heap(n_side=3, layers=2)
+        raw["walls"] = raw["walls"][1:]  # the mesh slab replaces the floor plane
+        sim = Simulation.from_dict(raw)
+        sim.add_mesh("slab", slab.vertices, slab.faces, "al")
+        sim.set_mesh_motion("slab", [0, 0, -0.001 + 0.15 * R], [1, 0, 0, 0], [0, 0, 0.01],
+                            [0, 0, 20.0])
+        if term is not None:
+            sim.add_force_term(term)
+        sim.step(600)
+        runs.append((final_state(sim), *sim.mesh_wrench("slab")))
+    for a, b in zip(*runs):
+        np.testing.assert_array_equal(a, b)
+    assert runs[0][1][2] < 0  # the heap weighs on the slab
