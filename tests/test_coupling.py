@@ -391,3 +391,35 @@ def test_lander_loaded_through_the_arm_rests_on_its_footpads_in_equilibrium():
     # Rigid-body equilibrium: the ground carries the weight's normal part and the tool load.
     assert normal == pytest.approx(weight - load_N[2], rel=0.005)
     assert weight == pytest.approx(model.body_mass.sum() * 0.113 * math.cos(math.radians(10)))
+
+
+def test_guide_closes_through_the_four_bar_and_door_closes():
+    from twin.twin_run import REPO_DIR
+
+    model = mujoco.MjModel.from_xml_path(str(REPO_DIR / "models/dual_rasp_arm/scene.xml"))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    plan = plan_for(model, [
+        {"type": "rotate", "name": "guide_close", "joint": "guide_crank", "angle_deg": 60,
+         "rate_degps": 60, "ramp_s": 0.2},
+        {"type": "rotate", "name": "door_close", "joint": "door", "angle_deg": -171.8,
+         "rate_degps": 180, "ramp_s": 0.2}])
+    cfg = load(CouplingConfig, {})
+    drive = ServoDrive(model, data, plan, cfg,
+                       held_joints=["shoulder_yaw_joint", "shoulder_pitch_joint", "plunge_joint"])
+    coupler = Coupler(model, data, cfg, drive)
+    coupler_site = model.site("guide_coupler_site").id
+    rocker_site = model.site("guide_rocker_site").id
+    guide_start = data.site_xpos[model.site("guide_mesh_site").id].copy()
+    error, gap = 0.0, 0.0
+    while data.time < plan.end_s + 0.1:
+        coupler.step()
+        q, _, _ = plan.evaluate(data.time)
+        error = max(error, np.abs(data.qpos[plan.qpos_adr] - q).max())
+        gap = max(gap, np.linalg.norm(data.site_xpos[coupler_site] - data.site_xpos[rocker_site]))
+    # The crank servo drags the closed four-bar loop; the loop stays closed (equality, solref
+    # 1 ms) to a micrometre and both joints track their profiles to 0.01 deg.
+    assert error < math.radians(0.01) and gap < 1e-6
+    assert data.qpos[model.jnt_qposadr[model.joint("door_joint").id]] < math.radians(0.5)
+    moved = data.site_xpos[model.site("guide_mesh_site").id] - guide_start
+    assert np.linalg.norm(moved) > 0.03  # the guide swung over the cup
