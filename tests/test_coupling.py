@@ -423,3 +423,44 @@ def test_guide_closes_through_the_four_bar_and_door_closes():
     assert data.qpos[model.jnt_qposadr[model.joint("door_joint").id]] < math.radians(0.5)
     moved = data.site_xpos[model.site("guide_mesh_site").id] - guide_start
     assert np.linalg.norm(moved) > 0.03  # the guide swung over the cup
+
+
+def test_interrupted_twin_run_resumes_bit_for_bit(tmp_path):
+    from twin.checkpoint import Checkpointer, Interrupted
+    from twin.twin_run import run_twin_scenario
+
+    model_file = tmp_path / "cutter.xml"
+    model_file.write_text(CUTTER_PASS_XML)
+    points = [[0.0, 0.0, 0.010], [0.002, 0.001, 0.015], [0.001, -0.002, 0.020]]
+    raw = {"twin": {
+        "model": {"file": str(model_file)}, "duration_s": 0.03, "particle_frames": 5,
+        "motions": [{"type": "spin", "name": "spin", "joint": "cutter", "speed_rpm": 2000,
+                     "duration_s": 1.0, "ramp_s": 0.0, "start_s": 0.0},
+                    {"type": "translate", "name": "pass", "joint": "feed", "distance_m": 0.018,
+                     "speed_mps": 0.3, "ramp_s": 0.005, "start_s": 0.0}],
+        "coupling": {"bodies": [{"mesh": "cutter", "body": "cutter_link",
+                                 "part": "dual_rasp_cutter"}]}},
+        "dem": cutter_pass_dem(points)}
+    clean = tmp_path / "clean"
+    clean.mkdir()
+    expected = run_twin_scenario(raw, clean)
+
+    resumed = tmp_path / "resumed"
+    resumed.mkdir()
+
+    def stop_halfway(time_s, step, n_particles):
+        if time_s > 0.015:
+            checkpointer.request_stop()
+
+    with Checkpointer(resumed / "checkpoint", None) as checkpointer:
+        with pytest.raises(Interrupted):
+            run_twin_scenario(raw, resumed, progress=stop_halfway, checkpointer=checkpointer)
+    with Checkpointer(resumed / "checkpoint", None) as checkpointer:
+        results = run_twin_scenario(raw, resumed, checkpointer=checkpointer)
+    assert expected["peak_tool_force_N"]["cutter"] > 0  # the pass touched particles
+    for name in ("timeseries.npz", "particles.npz"):
+        with np.load(clean / name) as a, np.load(resumed / name) as b:
+            assert sorted(a.files) == sorted(b.files)
+            for key in a.files:
+                assert np.array_equal(a[key], b[key]), (name, key)
+    assert results["applied_impulse_Ns"] == expected["applied_impulse_Ns"]

@@ -27,6 +27,9 @@ from twin.disturbances import DisturbanceModel
 from twin.motions import MotionPlan
 from twin.twin_config import TwinConfig
 
+MJ_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+"""MuJoCo state saved in checkpoints: everything mj_step reads (incl. warm start, xfrc)."""
+
 REPO_DIR = Path(__file__).resolve().parents[1]
 """Relative model files are also looked up here (``models/...``)."""
 
@@ -131,19 +134,28 @@ class TwinRun:
             mesh = geometry.build(body.part, body.params, f"{here}.params")
             self.sim.add_mesh(body.mesh, mesh.vertices, mesh.faces, body.material, f"{here}")
 
-    def run(self, out_dir: str | Path | None = None, progress=None) -> dict:
-        """Step to ``duration_s``; write ``timeseries.npz`` into `out_dir`; return the results."""
+    def run(self, out_dir: str | Path | None = None, progress=None, checkpointer=None) -> dict:
+        """Step to ``duration_s``; write the outputs into `out_dir`; return the results.
+
+        With a ``twin.checkpoint.Checkpointer`` the run resumes from its last checkpoint (bit
+        for bit: MuJoCo integration state, DEM checkpoint, recorded rows) and polls it every step.
+        """
         m, d = self.model, self.data
         n_steps = int(round(self.duration_s / m.opt.timestep))
         every = self.config.coupling.record_every
         series = _Series(self, n_steps // every + 1)
-        start_position = None if self.sim is None else self.sim.state.position_m.copy()
+        frames = self._frames(n_steps)
+        snapshots: list[tuple] = []
+        self.peak_force_N = np.zeros(len(self.coupler.mesh_names))
+        self.start_position = None if self.sim is None else self.sim.state.position_m.copy()
+        first = 0
+        saved = checkpointer.load() if checkpointer is not None else None
+        if saved is not None:
+            first = int(saved.meta["step"])
+            snapshots = self._restore(saved.arrays, series)
         wall = time.perf_counter()
         phase = ""
-        frames = self._frames(n_steps)
-        snapshots = []
-        self.peak_force_N = np.zeros(len(self.coupler.mesh_names))
-        for step in range(n_steps):
+        for step in range(first, n_steps):
             time_s = d.time
             self.coupler.step()
             np.maximum(self.peak_force_N, np.linalg.norm(self.coupler.wrench[:, :3], axis=1),
@@ -160,6 +172,9 @@ class TwinRun:
                     progress.set_phase(current)
                 phase = current
                 progress(d.time, step + 1, 0 if self.sim is None else self.sim.n_particles)
+            if checkpointer is not None:
+                checkpointer.poll(d.time, step + 1,
+                                  lambda: (self._checkpoint(series, snapshots), {}))
         wall = time.perf_counter() - wall
         arrays = series.arrays()
         if out_dir is not None:
@@ -169,7 +184,38 @@ class TwinRun:
                 np.savez_compressed(Path(out_dir) / "particles.npz", t_s=t, position_m=position,
                                     velocity_mps=velocity, status=status,
                                     radius_m=self.sim.state.radius_m)
-        return self._results(arrays, start_position, n_steps, wall)
+        return self._results(arrays, self.start_position, n_steps, wall)
+
+    def _checkpoint(self, series: "_Series", snapshots: list) -> dict[str, np.ndarray]:
+        """Everything a resumed run needs, as named arrays."""
+        state = np.zeros(mujoco.mj_stateSize(self.model, MJ_STATE))
+        mujoco.mj_getState(self.model, self.data, state, MJ_STATE)
+        out = {"mujoco_state": state, "peak_force_N": self.peak_force_N,
+               "applied_impulse_Ns": self.coupler.applied_impulse_Ns,
+               "wrench": self.coupler.wrench}
+        out.update({f"series.{k}": v for k, v in series.state().items()})
+        if self.sim is not None:
+            out.update({f"dem.{k}": v for k, v in self.sim.checkpoint().items()})
+            out["start_position_m"] = self.start_position
+            for i, key in enumerate(("t_s", "position_m", "velocity_mps", "status")):
+                out[f"snapshot.{key}"] = np.array([x[i] for x in snapshots])
+        return out
+
+    def _restore(self, arrays: dict, series: "_Series") -> list[tuple]:
+        """Return to a :meth:`_checkpoint`; gives the particle snapshots taken so far."""
+        mujoco.mj_setState(self.model, self.data, arrays["mujoco_state"], MJ_STATE)
+        self.peak_force_N[:] = arrays["peak_force_N"]
+        self.coupler.applied_impulse_Ns[:] = arrays["applied_impulse_Ns"]
+        self.coupler.wrench[:] = arrays["wrench"]
+        series.restore({k[len("series."):]: v for k, v in arrays.items()
+                        if k.startswith("series.")})
+        if self.sim is None:
+            return []
+        self.sim.restore({k[len("dem."):]: v for k, v in arrays.items() if k.startswith("dem.")})
+        self.start_position = arrays["start_position_m"]
+        keys = ("t_s", "position_m", "velocity_mps", "status")
+        return [tuple(arrays[f"snapshot.{k}"][j] for k in keys)
+                for j in range(len(arrays["snapshot.t_s"]))]
 
     def _frames(self, n_steps: int) -> set[int]:
         """MuJoCo step indices after which a particle snapshot is kept (last step included)."""
@@ -274,6 +320,19 @@ class _Series:
                     self.volumes[k, j] = s.mass_kg[inside].sum()
         self.n += 1
 
+    BUFFERS = ("time_s", "qpos", "qvel", "sensors", "wrench", "footpads", "regions", "status",
+               "volumes")
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The rows recorded so far, per buffer (for checkpoints)."""
+        return {k: getattr(self, k)[: self.n] for k in self.BUFFERS}
+
+    def restore(self, rows: dict[str, np.ndarray]) -> None:
+        """Refill the buffers from :meth:`state`."""
+        self.n = len(rows["time_s"])
+        for k in self.BUFFERS:
+            getattr(self, k)[: self.n] = rows[k]
+
     def arrays(self) -> dict[str, np.ndarray]:
         """The recorded rows by name (npz keys)."""
         m, n, run = self.run.model, self.n, self.run
@@ -297,11 +356,13 @@ class _Series:
         return out
 
 
-def run_twin_scenario(raw_scenario: dict, out_dir, seed: int = 0, progress=None) -> dict:
-    """Entry point of ``twin run`` for ``kind: twin``: validate, run, return the results dict."""
+def run_twin_scenario(raw_scenario: dict, out_dir, seed: int = 0, progress=None,
+                      checkpointer=None) -> dict:
+    """Entry point of ``twin run`` for ``kind: twin``: validate, run (resuming from
+    `checkpointer`'s last checkpoint if it has one), return the results dict."""
     config = load(TwinConfig, raw_scenario.get("twin"), "twin")
     run = TwinRun(config, raw_scenario.get("dem"), seed=seed)
     started = time.perf_counter()
-    results = run.run(out_dir, progress)
+    results = run.run(out_dir, progress, checkpointer)
     results["wall_time_s"] = time.perf_counter() - started
     return results
