@@ -23,11 +23,13 @@ def _compare():
     return module
 
 
-def test_drop_cor_matches_liggghts_within_one_percent():
+@pytest.mark.parametrize("restitution", [0.1, 0.6424, 0.9])
+def test_drop_cor_matches_liggghts_within_one_percent(restitution):
+    # The input e is realised only approximately by the eq. 4.9 damping at dt = 5e-6 s (about
+    # 7 steps per contact: 0.6424 -> 0.671), so the check is between engines, not against the
+    # input. Target of issue 3: 1 %; the two agree to ~1e-14 (same update, same state).
     compare = _compare()
-    theirs = compare.cor_liggghts()
-    ours = compare.cor_ours()
-    # The input 0.6424 is realised only approximately by the eq. 4.9 damping at dt = 5e-6 s
-    # (about 7 steps per contact), so the check is between engines, not against the input.
+    theirs = compare.cor_liggghts(restitution)
+    ours = compare.cor_ours(restitution)
     assert ours == pytest.approx(theirs, rel=0.01)
-    assert 0.3 < theirs < 0.95  # a real bounce, not a numerical artefact
+    assert theirs == pytest.approx(restitution, rel=0.25)  # a real bounce, not an artefact
