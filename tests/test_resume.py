@@ -173,3 +173,49 @@ def test_dem_run_killed_or_interrupted_then_resumed_equals_clean_run(tmp_path):
     assert f"resume with: twin run --resume {stopped}" in stderr and "Traceback" not in stderr
     assert _twin("run", "--resume", str(stopped)).wait(timeout=600) == 0
     assert _figures(stopped) == _figures(clean)
+
+
+ARM_MJCF = """
+<mujoco model="resume_arm">
+  <option integrator="implicitfast" timestep="0.0002"/>
+  <worldbody>
+    <body name="arm_link" pos="0 0 0.1">
+      <joint name="shoulder_joint" type="hinge" axis="0 1 0"/>
+      <geom name="arm_geom" type="capsule" size="0.01 0.05" pos="0.05 0 0" zaxis="1 0 0"/>
+    </body>
+  </worldbody>
+  <actuator><position name="shoulder" joint="shoulder_joint" kp="10"/></actuator>
+</mujoco>
+"""
+
+
+def test_twin_run_killed_then_resumed_equals_clean_run(tmp_path):
+    import yaml
+
+    from twin.runners import resumable
+
+    if not resumable("twin"):
+        pytest.skip("twin_run.run_twin_scenario takes no checkpointer")
+    (tmp_path / "arm.xml").write_text(ARM_MJCF)
+    scenario = tmp_path / "arm.yaml"
+    scenario.write_text(yaml.safe_dump({
+        "kind": "twin", "name": "arm_resume", "reference": "test (MuJoCo only)",
+        "twin": {"model": {"file": str(tmp_path / "arm.xml"), "keyframe": None},
+                 "motions": [{"type": "rotate", "name": "swing", "joint": "shoulder_joint",
+                              "angle_deg": 30, "rate_degps": 10, "ramp_s": 0.5}],
+                 "coupling": {"servo_frequency_hz": 100.0}, "duration_s": 4.0}}))
+    args = [str(scenario), "--checkpoint-every", "0.05", "--no-progress"]
+    clean, killed = tmp_path / "clean", tmp_path / "killed"
+    assert _twin("run", *args, "--out", str(clean)).wait(timeout=600) == 0
+    process = _twin("run", *args, "--out", str(killed))
+    _wait_for(killed / "checkpoint" / "checkpoint.npz", timeout_s=600)
+    process.send_signal(signal.SIGKILL)
+    process.wait(timeout=60)
+    if (killed / "results.json").exists():
+        pytest.skip("the run finished before it could be killed")
+    assert _twin("run", "--resume", str(killed)).wait(timeout=600) == 0
+    assert _figures(killed) == _figures(clean)
+    with np.load(clean / "timeseries.npz") as a, np.load(killed / "timeseries.npz") as b:
+        assert a.files == b.files
+        for key in a.files:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
