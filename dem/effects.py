@@ -43,7 +43,8 @@ GAS_CONSTANT_JmolK = 8.314462618
 
 @dataclass(frozen=True)
 class Gas:
-    """Molar mass and Sutherland constants of one gas (White, *Viscous Fluid Flow*, table 1-2)."""
+    """Molar mass and Sutherland constants of one gas (White, *Viscous Fluid Flow*, table 1-2;
+    air: the standard 1.716e-5 Pa s at 273.15 K with S = 110.4 K)."""
 
     molar_mass_kgmol: float
     viscosity_ref_Pas: float

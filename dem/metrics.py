@@ -27,6 +27,8 @@ import numpy as np
 
 from dem.errors import InputError
 from dem.schema import block, spec
+from dem.status import IN_REGION
+from dem.status import NAMES as STATUS_NAMES
 
 
 @block
@@ -243,7 +245,7 @@ def volume_history(
 
 def region_history(
     status: np.ndarray, region_id: np.ndarray, mass_kg: np.ndarray, region_names: list[str],
-    in_region_code: int,
+    in_region_code: int = IN_REGION,
 ) -> dict[str, dict[str, np.ndarray]]:
     """Particle count and mass per named region (status IN_REGION, by region id) over time.
 
@@ -253,7 +255,7 @@ def region_history(
             ``status == in_region_code``).
         mass_kg: ``[n]`` masses, kg.
         region_names: index -> name.
-        in_region_code: the IN_REGION status code.
+        in_region_code: the IN_REGION status code (dem/status.py).
 
     Returns:
         name -> ``{"count": int[T], "mass_kg": float[T]}``.
@@ -269,15 +271,17 @@ def region_history(
 
 
 def status_history(
-    status: np.ndarray, mass_kg: np.ndarray, codes: dict[str, int]
+    status: np.ndarray, mass_kg: np.ndarray, codes: dict[str, int] | None = None
 ) -> dict[str, dict[str, np.ndarray]]:
     """Particle count and mass per status code over time; the counts add up to n at every row.
 
     Args:
         status: ``[T, n]`` status codes.
         mass_kg: ``[n]`` masses, kg.
-        codes: name -> status code (e.g. ``{"in_bed": IN_BED, ...}`` from dem/status.py).
+        codes: name -> status code; default: the codes of dem/status.py by their names.
     """
+    if codes is None:
+        codes = {name: code for code, name in enumerate(STATUS_NAMES)}
     status = np.atleast_2d(status)
     mass_kg = np.asarray(mass_kg, dtype=float)
     return {

@@ -99,10 +99,12 @@ def test_region_and_status_history_add_up():
     status = np.array([[0, 0, 2, 2], [1, 2, 2, 3]])
     region_id = np.array([[-1, -1, 0, 1], [-1, 1, 0, -1]])
     mass = np.array([1.0, 2.0, 4.0, 8.0])
-    regions = metrics.region_history(status, region_id, mass, ["cup", "guide"], in_region_code=2)
+    regions = metrics.region_history(status, region_id, mass, ["cup", "guide"])  # IN_REGION = 2
     assert regions["cup"]["mass_kg"].tolist() == [4.0, 4.0]
     assert regions["guide"]["count"].tolist() == [1, 1]
-    by_status = metrics.status_history(status, mass, {"bed": 0, "flight": 1, "region": 2, "lost": 3})
+    by_status = metrics.status_history(status, mass)
+    assert list(by_status) == ["in_bed", "in_flight", "in_region", "out_of_domain"]
+    assert by_status["out_of_domain"]["mass_kg"].tolist() == [0.0, 8.0]
     assert sum(v["count"] for v in by_status.values()).tolist() == [4, 4]
     assert sum(v["mass_kg"] for v in by_status.values()).tolist() == [15.0, 15.0]
 
