@@ -111,3 +111,52 @@ def run_bench(particles: int = 20_000, threads: int = 1, steps: int = 200,
         "warmup_s": warmup_s, "neighbour_rebuilds": sim.neighbours.rebuilds - rebuilds,
         "dt_s": sim.dt_s, "bed": bed_file or "lattice",
     }
+
+
+def run_bench_cutter(particles: int = 20_000, threads: int = 1, steps: int = 200,
+                     speed_rpm: float = 2000.0, plunge_mps: float = 0.002) -> dict:
+    """Issue case (b): a Dual-Rasp pair (table 4.3) spinning and plunging into a resting bed.
+
+    The bed is the lattice of case (a) laid 15 layers deep; the two counter-rotating cutters
+    stand vertically, axes 15 mm apart (2 mm gap between the 13 mm tooth circles), their tips
+    8 mm into the bed, which has no particles inside their swept cylinders above the tips (they
+    have already bored in), so the tips cut into the bed below.  Same timing and keys as ``run_bench``, plus ``particles_touching``.
+    """
+    from dem.geometry import dual_rasp_cutter
+
+    position, radius, box = lattice_bed(particles, height_layers=15)
+    centre = 0.5 * (box[0] + box[1]), 0.5 * (box[2] + box[3])
+    top = float(position[:, 2].max()) + RADIUS_M
+    cutter = dual_rasp_cutter()
+    outer = 0.0065
+    axes = [(centre[0] - 0.0075, centre[1]), (centre[0] + 0.0075, centre[1])]
+    layers = np.unique(np.round(position[:, 2], 9))
+    tip_z = float(layers[np.searchsorted(layers, top - 0.008)]) + RADIUS_M  # touches a layer
+    inside = np.zeros(len(radius), bool)
+    for axis in axes:
+        inside |= ((np.hypot(position[:, 0] - axis[0], position[:, 1] - axis[1])
+                    < outer + RADIUS_M) & (position[:, 2] > tip_z))
+    position, radius = position[~inside], radius[~inside]
+    numba.set_num_threads(int(threads))
+    started = time.perf_counter()
+    sim = build(position, radius, box)
+    omega = speed_rpm * 2.0 * math.pi / 60.0
+    flip = [0.0, 1.0, 0.0, 0.0]  # 180 degrees about x: cutter axis +z -> -z, tip down
+    for name, axis, spin in (("left", axes[0], omega), ("right", axes[1], -omega)):
+        sim.add_mesh(name, cutter.vertices, cutter.faces, "al6061")
+        sim.set_mesh_motion(name, [axis[0], axis[1], tip_z + 0.030], flip,
+                            [0.0, 0.0, -plunge_mps], [0.0, 0.0, spin])
+    sim.step(5)
+    warmup_s = time.perf_counter() - started
+    started, cpu_started = time.perf_counter(), time.process_time()
+    sim.step(int(steps))
+    wall_s = time.perf_counter() - started
+    cpu_s = time.process_time() - cpu_started
+    touching = int((sim.mesh_set.history[0] > 0).any(axis=0).sum())
+    return {
+        "particles": sim.n_particles, "threads": int(threads), "steps": int(steps),
+        "wall_s": wall_s, "particle_steps_per_s": sim.n_particles * int(steps) / wall_s,
+        "cpu_s": cpu_s, "particle_steps_per_cpu_s": sim.n_particles * int(steps) / cpu_s,
+        "warmup_s": warmup_s, "dt_s": sim.dt_s, "speed_rpm": speed_rpm,
+        "particles_touching": touching,
+    }
