@@ -88,6 +88,22 @@ def mean_free_path_m(pressure_Pa: float, temperature_K: float, gas: str = "air")
     return gas_viscosity_Pas(temperature_K, gas) / pressure_Pa * speed
 
 
+def stokes_relaxation_time_s(radius_m: float, density_kgm3: float, pressure_Pa: float = 101325.0,
+                             temperature_K: float = 293.15, gas: str = "air") -> float:
+    """Velocity relaxation time of a grain in the Stokes regime, ``τ = C_c ρ_p d² / (18 μ)``, s.
+
+    A grain thrown at speed v travels about ``v τ`` before the gas stops it (low Re): the
+    scale of the dust of table 4.36's fine Minex grains (10 µm, τ ~ 1 ms at 1 atm). Infinite in
+    vacuum.
+    """
+    free_path = mean_free_path_m(pressure_Pa, temperature_K, gas)
+    if free_path == math.inf:
+        return math.inf
+    knudsen = free_path / radius_m
+    slip = 1.0 + knudsen * (1.257 + 0.4 * math.exp(-1.1 / knudsen))
+    return slip * density_kgm3 * (2.0 * radius_m) ** 2 / (18.0 * gas_viscosity_Pas(temperature_K, gas))
+
+
 def drag_coefficient(reynolds: float) -> float:
     """Schiller–Naumann sphere drag coefficient: ``24/Re (1 + 0.15 Re^0.687)``, 0.44 from Re 1000."""
     if reynolds >= 1000.0:

@@ -219,3 +219,20 @@ def test_cohesion_kernel_equals_a_brute_force_sum_over_all_pairs():
                 expected[i] += effects.jkr_adhesion_force(2 * r - dist, r / 2, e_eff, work) * d / dist
     assert np.abs(expected).max() > 0
     np.testing.assert_allclose(force, expected, rtol=1e-12, atol=1e-18)
+
+
+def test_relaxation_time_separates_dust_from_the_table_4_35_grains():
+    # Table 4.35/4.36: Minex 3 (silica, 10 µm) "dispersed into dust" at 1 atm, the 1 mm YSZ
+    # spheres did not. τ = ρ d²/(18 μ): 2650·(1e-5)²/(18·1.813e-5) = 0.81 ms (x1.017 slip
+    # correction at Kn = 0.013), so a grain thrown at 1 m/s stops within ~1 mm; in vacuum
+    # (Enceladus) never.
+    tau = effects.stokes_relaxation_time_s(5e-6, 2650.0)
+    assert tau == pytest.approx(2650 * 1e-10 / (18 * 1.813e-5) * 1.017, rel=0.005)
+    assert effects.stokes_relaxation_time_s(5e-6, 2650.0, pressure_Pa=0.0) == math.inf
+    # Consistency with the drag force: m / (3π μ d / C_c) at Re -> 0.
+    rho, mu = effects.gas_density_kgm3(101325.0, 293.15), effects.gas_viscosity_Pas(293.15)
+    lam = effects.mean_free_path_m(101325.0, 293.15)
+    u = 1e-6
+    fx, _, _ = effects.drag_force(np.array([u, 0.0, 0.0]), 5e-6, rho, mu, lam)
+    mass = 2650 * 4 / 3 * math.pi * (5e-6) ** 3
+    assert mass * u / fx == pytest.approx(tau, rel=1e-4)
