@@ -1,11 +1,12 @@
 """DEM throughput benchmark (issue case a): a resting 1 mm bed in a box, table 4.16 materials.
 
-The bed is either read from ``bed_file`` (``position_m[N,3]``, ``radius_m[N]``, ``box_m`` =
-[xmin, xmax, ymin, ymax, zmin], e.g. a ``dem.beds`` cache file, so another engine can be timed on
-the same state; particles are renumbered in cell order for memory locality) or, by default, laid out as touching columns (square lattice, 6 contacts per
-particle like a random bed) sagging under gravity onto the floor: it takes seconds to build where
-settling a poured 100,000-particle bed takes an hour on two cores.  Timing covers stepping only,
-after a warm-up call that includes the JIT compilation (``warmup_s``).
+The bed is either read from ``bed_file`` (``position_m[N,3]``, ``radius_m[N]``, ``box_m`` = [xmin,
+xmax, ymin, ymax, zmin], e.g. a ``dem.beds`` cache file, so another engine can be timed on the same
+state; particles are renumbered in cell order for memory locality) or, by default, laid out as
+touching columns (square lattice, 6 contacts per particle like a random bed) sagging under gravity
+onto the floor: it takes seconds to build where settling a poured 100,000-particle bed takes an hour
+on two cores. Timing covers stepping only, after a warm-up call that includes the JIT compilation
+(``warmup_s``).
 """
 
 from __future__ import annotations
@@ -117,10 +118,11 @@ def run_bench_cutter(particles: int = 20_000, threads: int = 1, steps: int = 200
                      speed_rpm: float = 2000.0, plunge_mps: float = 0.002) -> dict:
     """Issue case (b): a Dual-Rasp pair (table 4.3) spinning and plunging into a resting bed.
 
-    The bed is the lattice of case (a) laid 15 layers deep; the two counter-rotating cutters
-    stand vertically, axes 15 mm apart (2 mm gap between the 13 mm tooth circles), their tips
-    8 mm into the bed, which has no particles inside their swept cylinders above the tips (they
-    have already bored in), so the tips cut into the bed below.  Same timing and keys as ``run_bench``, plus ``particles_touching``.
+    The bed is the lattice of case (a) laid 15 layers deep; the two counter-rotating cutters stand
+    vertically, axes 15 mm apart (2 mm gap between the 13 mm tooth circles), their tips 8 mm into
+    the bed, which has no particles inside their swept cylinders above the tips (they have already
+    bored in), so the tips cut into the bed below. Same timing and keys as ``run_bench``, plus
+    ``particles_touching``.
     """
     from dem.geometry import dual_rasp_cutter
 

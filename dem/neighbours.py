@@ -2,15 +2,15 @@
 
 Each particle i owns row i of ``neighbours[n, capacity]`` (int32 indices j > i, sorted, the first
 ``count[i]`` valid) and of the history arrays ``shear[n, capacity, 3]`` and ``roll[n, capacity,
-3]``; each pair is evaluated once, from its lower index.  The reverse index (``reverse_start[n+1]``,
+3]``; each pair is evaluated once, from its lower index. The reverse index (``reverse_start[n+1]``,
 ``reverse_slot[P]``: flat slots i * capacity + b of the pairs whose second member is j, in
 increasing i) lets a second pass over j gather the reactions that the first pass wrote per pair
 (``pair_out[n, capacity, 7]``), so that both passes loop over a particle and write only its row
-(race free with ``parallel=True``, and the sums run in a fixed order).  A pair is listed when its gap is below the skin
-``|x_i - x_j| < R_i + R_j + skin``; the list stays valid until some particle has moved more than
-skin/2 since the build (``max_displacement2``).  A rebuild remaps the history of every pair still
-listed by a merge of the old and new sorted rows; pairs no longer listed are more than a skin
-apart, so not in contact, and their history is zero anyway.  When a row would exceed the
+(race free with ``parallel=True``, and the sums run in a fixed order). A pair is listed when its gap
+is below the skin ``|x_i - x_j| < R_i + R_j + skin``; the list stays valid until some particle has
+moved more than skin/2 since the build (``max_displacement2``). A rebuild remaps the history of
+every pair still listed by a merge of the old and new sorted rows; pairs no longer listed are more
+than a skin apart, so not in contact, and their history is zero anyway. When a row would exceed the
 capacity, ``build`` reports the largest row length instead; the orchestrator reallocates (see
 ``NeighbourList``) and builds again.
 """

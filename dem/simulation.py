@@ -7,11 +7,11 @@ Usage::
     sim.state.position_m, sim.state.status
 
 Without extra force terms, ``step(n)`` runs all n steps in one compiled call (leaving it only to
-rebuild the neighbour list), mesh walls included (one ``dem.mesh_contact.MeshSet`` of all of
-them); with terms (``add_force_term``) each step returns to Python between the contact forces
-and the second half kick so that the terms can add theirs.  Both paths call the same kernels, and the
-forces do not depend on when the neighbour list was rebuilt, so ``checkpoint``/``restore``
-continue a run bit for bit.
+rebuild the neighbour list), mesh walls included (one ``dem.mesh_contact.MeshSet`` of all of them);
+with terms (``add_force_term``) each step returns to Python between the contact forces and the
+second half kick so that the terms can add theirs. Both paths call the same kernels, and the forces
+do not depend on when the neighbour list was rebuilt, so ``checkpoint``/``restore`` continue a run
+bit for bit.
 """
 
 from __future__ import annotations
