@@ -13,10 +13,13 @@ import numpy as np
 
 from dem import status as codes
 from dem.config import OutputConfig
+from dem.errors import InputError
 from dem.schema import load
 from dem.simulation import Simulation
 
 FRAME_KEYS = ("position_m", "velocity_mps", "angular_velocity_radps", "status")
+MAX_FRAME_BYTES = 4 * 2**30
+"""Frames are kept in memory until the end of the run: refuse outputs larger than this."""
 
 
 def run_dem_scenario(raw_scenario: dict, out_dir: str | Path, seed: int = 0,
@@ -42,6 +45,12 @@ def run_dem_scenario(raw_scenario: dict, out_dir: str | Path, seed: int = 0,
     output = load(OutputConfig, raw_scenario.get("output") or {}, "output")
     total = int(math.ceil(sim.config.duration_s / sim.dt_s - 1e-9))
     every = total if output.interval_s is None else max(1, round(output.interval_s / sim.dt_s))
+    frame_bytes = sim.n_particles * (3 * 3 * 8 + 1)
+    n_frames = total // max(every, 1) + 2
+    if n_frames * frame_bytes > MAX_FRAME_BYTES:
+        raise InputError("output.interval_s", f"{n_frames} frames of {sim.n_particles} particles "
+                         f"need {n_frames * frame_bytes / 2**30:.1f} GiB (limit "
+                         f"{MAX_FRAME_BYTES / 2**30:.0f} GiB); save less often")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     frames = {k: [] for k in FRAME_KEYS}

@@ -267,3 +267,11 @@ def test_mesh_walls_give_the_same_run_compiled_and_step_by_step():
     for a, b in zip(*runs):
         np.testing.assert_array_equal(a, b)
     assert runs[0][1][2] < 0  # the heap weighs on the slab
+
+
+def test_output_that_would_not_fit_in_memory_is_refused(tmp_path):
+    raw = {"kind": "dem", "dem": {**heap(n_side=2, layers=1), "duration_s": 1.0e3},
+           "output": {"interval_s": 1e-9}}
+    with pytest.raises(InputError) as error:
+        run_dem_scenario(raw, tmp_path)
+    assert error.value.path == "output.interval_s" and "GiB" in error.value.message
