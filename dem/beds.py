@@ -174,11 +174,12 @@ def packing_fraction(position_m: np.ndarray, radius_m: np.ndarray, box_m) -> flo
     """Solid fraction of the bed: total sphere volume over footprint × :func:`bed_height_m`."""
     xmin, xmax, ymin, ymax, _ = box_m
     height = bed_height_m(position_m, box_m)
-    return float(4.0 / 3.0 * math.pi * np.sum(radius_m**3) / ((xmax - xmin) * (ymax - ymin) * height))
+    solid_m3 = 4.0 / 3.0 * math.pi * np.sum(radius_m**3)
+    return float(solid_m3 / ((xmax - xmin) * (ymax - ymin) * height))
 
 
 def box_walls(box_m, material: str) -> list[dict]:
-    """The floor and four side walls of ``box_m`` as ``dem.walls`` plane entries (normals inward)."""
+    """The floor and four side walls of ``box_m`` as ``dem.walls`` planes (inward normals)."""
     xmin, xmax, ymin, ymax, zmin = (float(v) for v in box_m)
     planes = [((0.0, 0.0, zmin), (0.0, 0.0, 1.0)), ((xmin, 0.0, 0.0), (1.0, 0.0, 0.0)),
               ((xmax, 0.0, 0.0), (-1.0, 0.0, 0.0)), ((0.0, ymin, 0.0), (0.0, 1.0, 0.0)),

@@ -1,4 +1,4 @@
-"""Extra per-particle forces, off by default: gas drag and JKR cohesion, for the sim-to-real diagnosis.
+"""Extra per-particle forces, off by default: gas drag and JKR cohesion, for sim-to-real diagnosis.
 
 The dissertation's test campaign ran at 1 atm (§4.3.2, tables 4.35–4.36) and blames the drag of
 air for the dispersion of the fine Minex grains, while the Enceladus case is near vacuum; the
@@ -101,11 +101,12 @@ def stokes_relaxation_time_s(radius_m: float, density_kgm3: float, pressure_Pa: 
         return math.inf
     knudsen = free_path / radius_m
     slip = 1.0 + knudsen * (1.257 + 0.4 * math.exp(-1.1 / knudsen))
-    return slip * density_kgm3 * (2.0 * radius_m) ** 2 / (18.0 * gas_viscosity_Pas(temperature_K, gas))
+    viscosity = gas_viscosity_Pas(temperature_K, gas)
+    return slip * density_kgm3 * (2.0 * radius_m) ** 2 / (18.0 * viscosity)
 
 
 def drag_coefficient(reynolds: float) -> float:
-    """Schiller–Naumann sphere drag coefficient: ``24/Re (1 + 0.15 Re^0.687)``, 0.44 from Re 1000."""
+    """Schiller–Naumann drag coefficient: ``24/Re (1 + 0.15 Re^0.687)``, 0.44 above Re = 1000."""
     if reynolds >= 1000.0:
         return 0.44
     return 24.0 / reynolds * (1.0 + 0.15 * reynolds**0.687)

@@ -1,4 +1,4 @@
-"""Granular-flow analysis metrics of §4.3.1.2: speed and dispersion-angle statistics in a control volume.
+"""Granular-flow metrics of §4.3.1.2: speed and dispersion-angle statistics in a control volume.
 
 The dissertation characterises the flow thrown by the Dual-Rasp like a ballistic projectile
 (§4.3.1.2, figures 4.11–4.14): in a user-defined control volume it takes, over the particles there,

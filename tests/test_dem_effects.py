@@ -216,7 +216,8 @@ def test_cohesion_kernel_equals_a_brute_force_sum_over_all_pairs():
             d = position[j] - position[i]
             dist = np.linalg.norm(d)
             if i != j and dist < 2 * r:
-                expected[i] += effects.jkr_adhesion_force(2 * r - dist, r / 2, e_eff, work) * d / dist
+                pull = effects.jkr_adhesion_force(2 * r - dist, r / 2, e_eff, work)
+                expected[i] += pull * d / dist
     assert np.abs(expected).max() > 0
     np.testing.assert_allclose(force, expected, rtol=1e-12, atol=1e-18)
 
