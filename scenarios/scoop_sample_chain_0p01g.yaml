@@ -14,6 +14,7 @@ dem:
   dt_s: 0.0001
   restitution_mode: exact
   initial_overlap_ratio: 0.05
+  blowup_overlap_ratio: 0.4
   materials:
     particle:
       youngs_modulus_Pa: 1000000.0
@@ -38,16 +39,16 @@ dem:
     rolling_friction: 0.005
   particles:
     bed:
-      length_m: 0.07699999999999996
-      width_m: 0.024
-      height_m: 0.009
+      length_m: 0.125
+      width_m: 0.02
+      height_m: 0.01
       radius_m: 0.0012
       material: particle
       wall_material: al6061
       origin_m:
-      - 0.9185
+      - 0.9025
       - 0.0
-      - -0.011
+      - -0.0135
       seed: 0
       settle_speed_mps: 0.000537
       max_settle_s: 9.317
@@ -57,7 +58,7 @@ dem:
     point_m:
     - 0.0
     - 0.0
-    - -0.011
+    - -0.0135
     normal:
     - 0.0
     - 0.0
@@ -66,7 +67,7 @@ dem:
   - type: plane
     name: channel_back
     point_m:
-    - 0.833
+    - 0.84
     - 0.0
     - 0.0
     normal:
@@ -77,7 +78,7 @@ dem:
   - type: plane
     name: channel_front
     point_m:
-    - 0.957
+    - 0.965
     - 0.0
     - 0.0
     normal:
@@ -89,7 +90,7 @@ dem:
     name: channel_right
     point_m:
     - 0.0
-    - -0.012
+    - -0.01
     - 0.0
     normal:
     - 0.0
@@ -100,7 +101,7 @@ dem:
     name: channel_left
     point_m:
     - 0.0
-    - 0.012
+    - 0.01
     - 0.0
     normal:
     - 0.0
@@ -109,12 +110,12 @@ dem:
     material: al6061
   domain:
     min_m:
-    - 0.823
-    - -0.022
-    - -0.020999999999999998
+    - 0.83
+    - -0.02
+    - -0.0235
     max_m:
-    - 0.967
-    - 0.022
+    - 0.975
+    - 0.02
     - 0.25
 twin:
   model:
@@ -124,7 +125,7 @@ twin:
   - type: rotate
     name: pre_tilt
     joint: scoop_wrist_joint
-    angle_deg: -25.0
+    angle_deg: 25.0
     rate_degps: 10.0
     ramp_s: 0.3
   - type: rotate
@@ -136,7 +137,7 @@ twin:
   - type: rotate
     name: scooping
     joint: scoop_wrist_joint
-    angle_deg: 17.0
+    angle_deg: -17.0
     rate_degps: 2.5
   - type: rotate
     name: ascend
@@ -159,25 +160,25 @@ twin:
   - type: rotate
     name: move_to_lander
     joint: shoulder_pitch_joint
-    angle_deg: 7.09093
-    rate_degps: 1.7727325
+    angle_deg: -14.459356
+    rate_degps: 3.614839
     start_s: after_previous
   - type: rotate
     name: move_to_lander_elbow
     joint: elbow_joint
-    angle_deg: -13.659008
-    rate_degps: 3.414752
+    angle_deg: 29.097561
+    rate_degps: 7.27439025
     start_s: with_previous
   - type: rotate
     name: move_to_lander_scoop
     joint: scoop_wrist_joint
-    angle_deg: 6.568077
-    rate_degps: 1.64201925
+    angle_deg: -14.638205
+    rate_degps: 3.65955125
     start_s: with_previous
   - type: rotate
     name: deposit
     joint: scoop_wrist_joint
-    angle_deg: -40.0
+    angle_deg: 40.0
     rate_degps: 5.0
   hold_joints:
   - shoulder_yaw_joint
@@ -193,6 +194,32 @@ twin:
       - shoulder_pitch_joint
       - shoulder_yaw_joint
       - elbow_joint
+      phases:
+        scooping:
+          acceleration_amplitude_g: 0.0035
+          frequency_hz: 11.0
+          axes:
+          - z
+          phase_rad: 3.141592653589793
+        ascend:
+          acceleration_amplitude_g: 0.009
+          frequency_hz: 3.5
+          axes:
+          - z
+          phase_rad: 3.141592653589793
+        move_to_lander:
+          acceleration_amplitude_g: 0.002
+          frequency_hz: 10.0
+          axes:
+          - z
+          phase_rad: 3.141592653589793
+        deposit:
+          acceleration_amplitude_g: 0.015
+          frequency_hz: 3.5
+          axes:
+          - x
+          - z
+          phase_rad: 3.141592653589793
   coupling:
     mujoco_timestep_s: 0.002
     servo_frequency_hz: 35.0

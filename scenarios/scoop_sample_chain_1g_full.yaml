@@ -13,6 +13,7 @@ dem:
   dt_s: 5.0e-06
   restitution_mode: exact
   initial_overlap_ratio: 0.05
+  blowup_overlap_ratio: 0.4
   materials:
     particle:
       youngs_modulus_Pa: 100000000.0
@@ -37,16 +38,16 @@ dem:
     rolling_friction: 0.005
   particles:
     bed:
-      length_m: 0.07699999999999996
+      length_m: 0.125
       width_m: 0.075
       height_m: 0.03
       radius_m: 0.0005
       material: particle
       wall_material: al6061
       origin_m:
-      - 0.9185
+      - 0.9025
       - 0.0
-      - -0.032
+      - -0.0335
       seed: 0
       settle_speed_mps: 0.005
       max_settle_s: 1.0
@@ -56,7 +57,7 @@ dem:
     point_m:
     - 0.0
     - 0.0
-    - -0.032
+    - -0.0335
     normal:
     - 0.0
     - 0.0
@@ -65,7 +66,7 @@ dem:
   - type: plane
     name: channel_back
     point_m:
-    - 0.833
+    - 0.84
     - 0.0
     - 0.0
     normal:
@@ -76,7 +77,7 @@ dem:
   - type: plane
     name: channel_front
     point_m:
-    - 0.957
+    - 0.965
     - 0.0
     - 0.0
     normal:
@@ -108,11 +109,11 @@ dem:
     material: al6061
   domain:
     min_m:
-    - 0.823
+    - 0.83
     - -0.0475
-    - -0.042
+    - -0.043500000000000004
     max_m:
-    - 0.967
+    - 0.975
     - 0.0475
     - 0.25
 twin:
@@ -123,7 +124,7 @@ twin:
   - type: rotate
     name: pre_tilt
     joint: scoop_wrist_joint
-    angle_deg: -25.0
+    angle_deg: 25.0
     rate_degps: 10.0
     ramp_s: 0.3
   - type: rotate
@@ -135,7 +136,7 @@ twin:
   - type: rotate
     name: scooping
     joint: scoop_wrist_joint
-    angle_deg: 17.0
+    angle_deg: -17.0
     rate_degps: 2.5
   - type: rotate
     name: ascend
@@ -158,25 +159,25 @@ twin:
   - type: rotate
     name: move_to_lander
     joint: shoulder_pitch_joint
-    angle_deg: 7.09093
-    rate_degps: 1.7727325
+    angle_deg: -14.459356
+    rate_degps: 3.614839
     start_s: after_previous
   - type: rotate
     name: move_to_lander_elbow
     joint: elbow_joint
-    angle_deg: -13.659008
-    rate_degps: 3.414752
+    angle_deg: 29.097561
+    rate_degps: 7.27439025
     start_s: with_previous
   - type: rotate
     name: move_to_lander_scoop
     joint: scoop_wrist_joint
-    angle_deg: 6.568077
-    rate_degps: 1.64201925
+    angle_deg: -14.638205
+    rate_degps: 3.65955125
     start_s: with_previous
   - type: rotate
     name: deposit
     joint: scoop_wrist_joint
-    angle_deg: -40.0
+    angle_deg: 40.0
     rate_degps: 5.0
   hold_joints:
   - shoulder_yaw_joint
@@ -192,6 +193,32 @@ twin:
       - shoulder_pitch_joint
       - shoulder_yaw_joint
       - elbow_joint
+      phases:
+        scooping:
+          acceleration_amplitude_g: 0.0035
+          frequency_hz: 11.0
+          axes:
+          - z
+          phase_rad: 3.141592653589793
+        ascend:
+          acceleration_amplitude_g: 0.009
+          frequency_hz: 3.5
+          axes:
+          - z
+          phase_rad: 3.141592653589793
+        move_to_lander:
+          acceleration_amplitude_g: 0.002
+          frequency_hz: 10.0
+          axes:
+          - z
+          phase_rad: 3.141592653589793
+        deposit:
+          acceleration_amplitude_g: 0.015
+          frequency_hz: 3.5
+          axes:
+          - x
+          - z
+          phase_rad: 3.141592653589793
   coupling:
     mujoco_timestep_s: 0.00025
     servo_frequency_hz: 200.0

@@ -12,6 +12,7 @@ dem:
   dt_s: 5.0e-05
   restitution_mode: exact
   initial_overlap_ratio: 0.05
+  blowup_overlap_ratio: 0.4
   materials:
     particle:
       youngs_modulus_Pa: 1000000.0
@@ -36,16 +37,16 @@ dem:
     rolling_friction: 0.005
   particles:
     bed:
-      length_m: 0.07699999999999996
+      length_m: 0.125
       width_m: 0.02
       height_m: 0.012
       radius_m: 0.0008
       material: particle
       wall_material: al6061
       origin_m:
-      - 0.9185
+      - 0.9025
       - 0.0
-      - -0.014
+      - -0.0155
       seed: 0
       settle_speed_mps: 0.005
       max_settle_s: 1.0
@@ -55,7 +56,7 @@ dem:
     point_m:
     - 0.0
     - 0.0
-    - -0.014
+    - -0.0155
     normal:
     - 0.0
     - 0.0
@@ -64,7 +65,7 @@ dem:
   - type: plane
     name: channel_back
     point_m:
-    - 0.833
+    - 0.84
     - 0.0
     - 0.0
     normal:
@@ -75,7 +76,7 @@ dem:
   - type: plane
     name: channel_front
     point_m:
-    - 0.957
+    - 0.965
     - 0.0
     - 0.0
     normal:
@@ -107,11 +108,11 @@ dem:
     material: al6061
   domain:
     min_m:
-    - 0.823
+    - 0.83
     - -0.02
-    - -0.024
+    - -0.025500000000000002
     max_m:
-    - 0.967
+    - 0.975
     - 0.02
     - 0.25
 twin:
@@ -122,7 +123,7 @@ twin:
   - type: rotate
     name: pre_tilt
     joint: scoop_wrist_joint
-    angle_deg: -25.0
+    angle_deg: 25.0
     rate_degps: 10.0
     ramp_s: 0.3
   - type: rotate
@@ -134,7 +135,7 @@ twin:
   - type: rotate
     name: scooping
     joint: scoop_wrist_joint
-    angle_deg: 17.0
+    angle_deg: -17.0
     rate_degps: 2.5
   - type: rotate
     name: ascend
@@ -157,25 +158,25 @@ twin:
   - type: rotate
     name: move_to_lander
     joint: shoulder_pitch_joint
-    angle_deg: 7.09093
-    rate_degps: 1.7727325
+    angle_deg: -14.459356
+    rate_degps: 3.614839
     start_s: after_previous
   - type: rotate
     name: move_to_lander_elbow
     joint: elbow_joint
-    angle_deg: -13.659008
-    rate_degps: 3.414752
+    angle_deg: 29.097561
+    rate_degps: 7.27439025
     start_s: with_previous
   - type: rotate
     name: move_to_lander_scoop
     joint: scoop_wrist_joint
-    angle_deg: 6.568077
-    rate_degps: 1.64201925
+    angle_deg: -14.638205
+    rate_degps: 3.65955125
     start_s: with_previous
   - type: rotate
     name: deposit
     joint: scoop_wrist_joint
-    angle_deg: -40.0
+    angle_deg: 40.0
     rate_degps: 5.0
   hold_joints:
   - shoulder_yaw_joint
@@ -191,6 +192,32 @@ twin:
       - shoulder_pitch_joint
       - shoulder_yaw_joint
       - elbow_joint
+      phases:
+        scooping:
+          acceleration_amplitude_g: 0.0035
+          frequency_hz: 11.0
+          axes:
+          - z
+          phase_rad: 3.141592653589793
+        ascend:
+          acceleration_amplitude_g: 0.009
+          frequency_hz: 3.5
+          axes:
+          - z
+          phase_rad: 3.141592653589793
+        move_to_lander:
+          acceleration_amplitude_g: 0.002
+          frequency_hz: 10.0
+          axes:
+          - z
+          phase_rad: 3.141592653589793
+        deposit:
+          acceleration_amplitude_g: 0.015
+          frequency_hz: 3.5
+          axes:
+          - x
+          - z
+          phase_rad: 3.141592653589793
   coupling:
     mujoco_timestep_s: 0.001
     servo_frequency_hz: 70.0

@@ -42,6 +42,8 @@ def add_regress_parser(subparsers) -> argparse.ArgumentParser:
                    help="measure the seed scatter and rewrite the baseline (only when asked)")
     p.add_argument("--seeds", type=int, default=4, metavar="N",
                    help="seeds for the scatter of --update (default 4)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="runs of --update in parallel processes (default 1)")
     p.add_argument("--baseline", type=Path, default=BASELINE_FILE, help="baseline JSON file")
     p.add_argument("--only", action="append", default=[], metavar="STUDY",
                    help="run only this study (repeatable)")
@@ -54,7 +56,7 @@ def run_regress(args) -> int:
     """``twin regress``: exit 0 if every figure is within tolerance, 1 otherwise."""
     names = _selected(args.only)
     if args.update:
-        baseline = measure_baseline(names, args.seeds, args.overrides)
+        baseline = measure_baseline(names, args.seeds, args.overrides, args.jobs)
         args.baseline.parent.mkdir(parents=True, exist_ok=True)
         args.baseline.write_text(json.dumps(baseline, indent=2) + "\n")
         print(f"wrote {args.baseline} ({len(baseline['figures'])} figures, {args.seeds} seeds)")
@@ -87,13 +89,21 @@ def study_figures(name: str, seed: int, overrides: list[str] = ()) -> dict[str, 
     return {f"{name}.{k}": v for k, v in studies.regression_figures(results).items()}
 
 
-def measure_baseline(names: list[str], seeds: int, overrides: list[str] = ()) -> dict:
-    """Run every study with seeds 0..seeds-1; value (seed 0), mean, σ and tolerance per figure."""
+def measure_baseline(names: list[str], seeds: int, overrides: list[str] = (),
+                     jobs: int = 1) -> dict:
+    """Run every study with seeds 0..seeds-1 (`jobs` at a time in separate processes); value
+    (seed 0), mean, σ and tolerance per figure."""
+    from concurrent.futures import ProcessPoolExecutor
+
     if seeds < 2:
         raise InputError("--seeds", f"{seeds}: need at least 2 seeds to measure a scatter")
+    points = [(name, seed) for name in names for seed in range(seeds)]
+    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
+        done = list(pool.map(study_figures, *zip(*points), [list(overrides)] * len(points)))
+    by_point = dict(zip(points, done))
     figures = {}
     for name in names:
-        runs = [study_figures(name, seed, overrides) for seed in range(seeds)]
+        runs = [by_point[(name, seed)] for seed in range(seeds)]
         sample = runs[0].get(f"{name}.sample_particles", 0.0)
         for key in runs[0]:
             values = [r[key] for r in runs]
@@ -144,3 +154,12 @@ def format_table(rows: list[dict]) -> str:
         lines.append(f"{r['figure']:44s} {r['baseline']:9.3f} {r['value']:9.3f} "
                      f"{r['delta']:+9.3f} {r['tolerance']:8.3f}  {'ok' if r['ok'] else 'MOVED'}")
     return "\n".join(lines)
+
+
+if __name__ == "__main__":  # python -m twin.regress [--update] (until twin.cli wires it)
+    import sys
+
+    _parser = argparse.ArgumentParser(prog="python -m twin.regress")
+    _args = add_regress_parser(_parser.add_subparsers(dest="command", required=True)).parse_args(
+        sys.argv[1:])
+    sys.exit(run_regress(_args))

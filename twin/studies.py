@@ -12,26 +12,31 @@ one template per study, so the three gravities of the scoop chain differ only in
 sizes only in the size parameters of :data:`SCOOP_SIZES`. The files are complete and explicit.
 
 **Ultrasonic scoop sample chain (§4.4, tables 4.37–4.41).** IBARM carries the curved scoop
-(20 × 8 × 6 mm) through: ``pre_tilt`` (wrist −25°, the scoop swings up clear of the bed),
-``deploy`` (shoulder pitch lowers the tilted scoop 7 mm onto the bed surface), ``scooping`` (wrist
-+17° at 2.5 °/s on the 10 cm radius), ``ascend`` (40 mm up at 10 mm/s), ``move_to_lander``
-(40 mm towards the arm base, −x, at 10 mm/s) and ``deposit`` (wrist −40° at 5 °/s, pouring over
-the open front), then a rest to the 29 s of table 4.37. Ascend and move are straight lines of
+(20 × 8 × 6 mm; its mesh is open at +x of the scoop frame, the mouth, and closed at −x, where
+the model's ``scoop_tip_site`` sits) through: ``pre_tilt`` (wrist +25°, the scoop swings up clear
+of the bed), ``deploy`` (shoulder pitch lowers the tilted scoop 7 mm onto the bed surface),
+``scooping`` (wrist −17° at 2.5 °/s on the 10 cm radius, mouth first), ``ascend`` (40 mm up at
+10 mm/s), ``move_to_lander`` (40 mm along +x at 10 mm/s; table 4.38 gives no direction, +x keeps
+the bed channel shortest) and ``deposit`` (wrist +40° at 5 °/s, pouring over the mouth), then a
+rest to the 29 s of table 4.37. Ascend and move are straight lines of
 the scoop cavity centre at constant tool orientation: they are realised on shoulder pitch, elbow
 and wrist together (three phases of equal timing; the angles are solved on the MJCF kinematics,
 :func:`straight_move_angles_deg`). The gravity-scaled disturbances of table 4.41 (eq. 4.31–4.32,
-stiffness ∝ g) displace the cavity centre through shoulder pitch, yaw and elbow.
+stiffness ∝ g) displace the cavity centre through shoulder pitch, yaw and elbow, each starting
+upwards (φ = π in eq. 4.31, which the dissertation leaves open): at 0.01 g the ascend line is
+±18 mm at 0.35 Hz, and starting downwards would drive the scoop, still in the bed, onto the
+ground of the shallow ci bed.
 Gravity 9.81 / 0.981 / 0.113 m/s² with 100 / 10 / 1 % arm stiffness (0.981, not table 4.38's
 0.918, which is not 10 % of 9.81).
 
-The bed lies in a channel of four plane walls (x along the scoop path, 16 mm wide: the 8 mm
-scoop with two grains' clearance each side at ci size) whose length covers the whole path of the
-scoop, so the bed cannot slump away and nothing needs walls the scoop would cross.
+The bed fills a channel of four plane walls (x along the scoop path; 20 mm wide at ci size:
+the 8 mm scoop with 2.5 grains' clearance each side) whose length covers the whole path of the
+scoop, so the bed cannot slump away and no wall lies across the scoop's path.
 
 Accounting (:func:`chain_figures`): the *sample* is what lies in the scoop cavity at the end of
 scooping. Every particle is, at every phase boundary, in exactly one class: ``in_scoop`` (inside
 the cavity box), ``delivered`` (a sample grain that left the scoop during deposit and lies under
-the scoop's pouring front, in the inlet footprint), ``lost`` (a sample grain elsewhere, not in
+the scoop's mouth at the end of deposit, in the inlet footprint), ``lost`` (a sample grain elsewhere, not in
 flight), ``in_flight`` (no contact, not in the scoop, not delivered) or ``in_bed`` (never in the
 sample, in contact). Loss of a phase = sample grains that left the scoop in that phase and were
 not delivered, over the sample; total loss = sample not in the scoop and not delivered at the
@@ -47,6 +52,7 @@ from pathlib import Path
 import numpy as np
 
 from dem.schema import load
+from twin.disturbances import TABLE_4_41
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 
@@ -77,7 +83,7 @@ class ScoopSize:
 SCOOP_SIZES = {
     "ci": ScoopSize(
         radius_m=0.0012, youngs_modulus_Pa=1.0e6, dem_dt_s=1.0e-4, mujoco_dt_s=2.0e-3,
-        servo_frequency_hz=35.0, bed_depth_m=0.009, channel_width_m=0.024,
+        servo_frequency_hz=35.0, bed_depth_m=0.010, channel_width_m=0.020,
         note="2.4 mm grains: resolution Γ = 6 mm scoop height / 2.4 mm = 2.5 (eq. 4.22, the "
              "lowest allowed); E = 1 MPa (1/100 of table 4.39) for a 1e-4 s step (0.28 of "
              "the Rayleigh step); 2 ms MuJoCo step, 35 Hz servos (2π f dt = 0.44 < 0.5)"),
@@ -100,17 +106,17 @@ SCOOP_CAVITY_MAX_M = (0.0095, 0.0036, -0.0925)
 """Cavity box in the scoop frame (dem.geometry.curved_scoop: 0.5 mm walls, rim at r = 94 mm,
 plus 1.5 mm above the rim for the heap)."""
 
-CHANNEL_X_M = (0.833, 0.957)
-"""Channel along x: from behind the scoop's end of the move to lander to ahead of its start."""
+CHANNEL_X_M = (0.840, 0.965)
+"""Channel along x: from behind the scoop at the start of scooping to ahead of it in deposit,
+where the 0.01 g disturbance swings it ±30 mm along x (checked on the MJCF kinematics in the
+tests).
+The bed fills it: spheres with μr = 0.005 (table 4.40) slump almost flat into any empty part
+(measured: a 12 mm bed filling 60 % of the channel spread to two layers before scooping)."""
 
-BED_X_M = (0.880, 0.957)
-"""The bed fills the channel's front part, where the scoop digs (its back end slumps into the
-empty part, far from the scoop)."""
-
-PRE_TILT_DEG = -25.0
-"""Wrist angle that lifts the whole scoop clear of the bed (front 5.9 mm above z = 0)."""
+PRE_TILT_DEG = 25.0
+"""Wrist angle that lifts the whole scoop clear of the bed (its mouth 5.9 mm above z = 0)."""
 DEPLOY_DEG = 0.446
-"""Shoulder pitch that lowers the tilted scoop 7 mm, its front onto the top grains; the 17°
+"""Shoulder pitch that lowers the tilted scoop 7 mm, its mouth onto the top grains; the 17°
 scooping arc then ends with the scoop bottom ~4 mm under the bed surface."""
 
 CHAIN_END_S = 29.0
@@ -123,7 +129,7 @@ def straight_move_angles_deg(steps_m: list[tuple[float, float]]) -> list[tuple[f
     """Shoulder pitch, elbow, wrist increments (deg) that move the scoop cavity centre by each
     (dx, dz) of `steps_m` in turn at constant tool orientation (Newton on the MJCF kinematics),
     starting from the end of scooping (home pose, shoulder pitch + ``DEPLOY_DEG``, wrist
-    ``PRE_TILT_DEG`` + 17°)."""
+    ``PRE_TILT_DEG`` − 17°)."""
     import mujoco
 
     model = mujoco.MjModel.from_xml_path(str(SCENARIO_DIR.parent / "models" / "ultrasonic_scoop"
@@ -134,7 +140,7 @@ def straight_move_angles_deg(steps_m: list[tuple[float, float]]) -> list[tuple[f
            ("shoulder_pitch_joint", "elbow_joint", "scoop_wrist_joint")]
     q = data.qpos.copy()
     q[adr[0]] += math.radians(DEPLOY_DEG)
-    q[adr[2]] += math.radians(PRE_TILT_DEG + 17.0)
+    q[adr[2]] += math.radians(PRE_TILT_DEG - 17.0)
 
     def pose(qpos):
         data.qpos[:] = qpos
@@ -184,7 +190,7 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
     """The complete ``kind: twin`` scenario of the scoop chain at `gravity` and `size`."""
     g = SCOOP_GRAVITIES[gravity]
     s = SCOOP_SIZES[size]
-    floor_z = -0.002 - s.bed_depth_m  # bed top ~1 mm below the scoop bottom in the home pose
+    floor_z = -0.0035 - s.bed_depth_m  # settled bed top ~1 mm below the scoop in the home pose
     x0, x1 = CHANNEL_X_M
     half = s.channel_width_m / 2
     walls = [{"type": "plane", "name": name, "point_m": list(p), "normal": list(n),
@@ -200,13 +206,14 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
         "dt_s": s.dem_dt_s,
         "restitution_mode": "exact",
         "initial_overlap_ratio": 0.05,
+        "blowup_overlap_ratio": 0.4,
         "materials": _materials(s),
         "pairs": _pairs(),
         "particles": {"bed": {
-            "length_m": BED_X_M[1] - BED_X_M[0], "width_m": s.channel_width_m,
+            "length_m": x1 - x0, "width_m": s.channel_width_m,
             "height_m": s.bed_depth_m,
             "radius_m": s.radius_m, "material": "particle", "wall_material": "al6061",
-            "origin_m": [sum(BED_X_M) / 2, 0.0, floor_z], "seed": 0,
+            "origin_m": [(x0 + x1) / 2, 0.0, floor_z], "seed": 0,
             "settle_speed_mps": round(0.005 / settle_scale, 6),
             "max_settle_s": round(1.0 * settle_scale, 3)}},
         "walls": walls,
@@ -214,7 +221,7 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
                    "max_m": [x1 + 0.01, half + 0.01, 0.25]},
     }
     (asc_p, asc_e, asc_w), (mov_p, mov_e, mov_w) = straight_move_angles_deg(
-        [(0.0, 0.040), (-0.040, 0.0)])
+        [(0.0, 0.040), (0.040, 0.0)])
     cruise_s = 0.040 / 0.010
 
     def group(name, angles):
@@ -229,11 +236,11 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
          "angle_deg": PRE_TILT_DEG, "rate_degps": 10.0, "ramp_s": 0.3},
         {"type": "rotate", "name": "deploy", "joint": "shoulder_pitch_joint",
          "angle_deg": DEPLOY_DEG, "rate_degps": 0.637, "ramp_s": 0.2},
-        {"type": "rotate", "name": "scooping", "joint": "scoop_wrist_joint", "angle_deg": 17.0,
+        {"type": "rotate", "name": "scooping", "joint": "scoop_wrist_joint", "angle_deg": -17.0,
          "rate_degps": 2.5},
         *group("ascend", (asc_p, asc_e, asc_w)),
         *group("move_to_lander", (mov_p, mov_e, mov_w)),
-        {"type": "rotate", "name": "deposit", "joint": "scoop_wrist_joint", "angle_deg": -40.0,
+        {"type": "rotate", "name": "deposit", "joint": "scoop_wrist_joint", "angle_deg": 40.0,
          "rate_degps": 5.0},
     ]
     twin = {
@@ -244,7 +251,9 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
         "effects": {"disturbances": {
             "enabled": True, "stiffness_scaling_exponent": 1.0, "natural_frequency_hz": 3.5,
             "envelope_ramp_s": 0.5, "site": "scoop_site",
-            "joints": ["shoulder_pitch_joint", "shoulder_yaw_joint", "elbow_joint"]}},
+            "joints": ["shoulder_pitch_joint", "shoulder_yaw_joint", "elbow_joint"],
+            "phases": {name: {**row, "axes": list(row["axes"]), "phase_rad": math.pi}
+                       for name, row in TABLE_4_41.items()}}},
         "coupling": {"mujoco_timestep_s": s.mujoco_dt_s,
                      "servo_frequency_hz": s.servo_frequency_hz, "servo_damping_ratio": 1.0,
                      "record_every": 10,
@@ -270,8 +279,11 @@ CAVITY_PACKING = 0.58
 """Packing of a full scoop (the bed's, dem.beds.PACKING_TABLE_4_5), for the fill fraction."""
 
 INLET_HALF_LENGTH_M = 0.015
-"""Half length along x of the instrument inlet footprint, centred under the scoop's front edge
-at the end of deposit (a 30 mm inlet across the channel)."""
+"""Half length along x of the instrument inlet footprint, centred under the scoop's mouth edge
+(:data:`SCOOP_MOUTH_M`) at the end of deposit (a 30 mm inlet across the channel)."""
+
+SCOOP_MOUTH_M = (0.0100, 0.0, -0.0995)
+"""Bottom edge of the scoop's open end in the scoop frame (dem.geometry.curved_scoop)."""
 
 
 class Snapshots:
@@ -339,14 +351,13 @@ def chain_figures(snaps: Snapshots, phases: dict[str, list[float]], inlet_x_m: t
     delivered = (sample & ~in_scoop[-1] & (last_in_s >= deposit[0])
                  & (x_final >= inlet_x_m[0]) & (x_final <= inlet_x_m[1]) & ~out[-1])
     lost = sample & ~in_scoop[-1] & ~delivered
-    loss_pct = {}
-    for name in SCOOP_PHASES[1:]:
-        start, end = phases[name]
-        left = lost & (last_in_s >= start) & (last_in_s < end)
-        loss_pct[name] = 100.0 * left.sum() / max(n_sample, 1)
-    # grains last seen in the scoop after the deposit window (the rest to 29 s) belong to deposit
-    late = lost & (last_in_s >= deposit[1])
-    loss_pct["deposit"] += 100.0 * late.sum() / max(n_sample, 1)
+    # a lost grain is charged to the phase in which it was last seen in the scoop (grains last
+    # seen before ascend's first snapshot go to ascend, after deposit's end to deposit)
+    after = SCOOP_PHASES[1:]
+    starts = np.array([phases[p][0] for p in after])
+    charged = np.clip(np.searchsorted(starts, last_in_s, side="right") - 1, 0, len(after) - 1)
+    loss_pct = {p: 100.0 * float((lost & (charged == i)).sum()) / max(n_sample, 1)
+                for i, p in enumerate(after)}
     accounting = {}
     bounds = [("start", 0.0)] + [(f"end_{p}", phases[p][1]) for p in SCOOP_PHASES]
     bounds.append(("end", float(times[-1])))
@@ -382,8 +393,14 @@ def run_scoop_chain(raw: dict, seed: int = 0, out_dir: str | Path | None = None)
     run = TwinRun(config, raw["dem"], seed=seed)
     snaps = Snapshots(run)
     results = run.run(out_dir, snaps)
-    tip_x = float(run.data.site("scoop_tip_site").xpos[0])
-    inlet = (tip_x - INLET_HALF_LENGTH_M, tip_x + INLET_HALF_LENGTH_M)
+    import mujoco
+
+    position, quaternion, _, _ = run.coupler.frames()
+    mesh = run.coupler.mesh_names.index(config.volumes[config.collection_volume].mesh)
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, quaternion[mesh])
+    mouth_x = float((position[mesh] + rotation.reshape(3, 3) @ SCOOP_MOUTH_M)[0])
+    inlet = (mouth_x - INLET_HALF_LENGTH_M, mouth_x + INLET_HALF_LENGTH_M)
     figures = chain_figures(snaps, results["phases"], inlet)
     radius = float(run.sim.state.radius_m.max())
     figures["collection_pct"] = round(100.0 * figures["sample_particles"]
