@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any, Literal
 
 from dem.beds import BedConfig
+from dem.effects import EffectsConfig
 from dem.schema import block, spec
 
 Vec3 = tuple[float, float, float]
@@ -126,3 +127,5 @@ class DemConfig:
         le=1)
     skin_ratio: float = spec("Verlet skin as a fraction of the largest radius", default=0.3,
                              gt=0, le=2)
+    effects: EffectsConfig = spec("extra force terms, all off by default (dem.effects)",
+                                  default=EffectsConfig())

@@ -23,7 +23,7 @@ from typing import Any, Protocol
 import numba
 import numpy as np
 
-from dem import materials, stepper
+from dem import effects, materials, stepper
 from dem.config import DemConfig, MeshWallConfig, PlaneWallConfig
 from dem.errors import BlowUpError, InputError
 from dem.forces import particle_forces
@@ -90,6 +90,7 @@ class Simulation:
         self.neighbours.build(self.state.position_m, self.state.radius_m, self.active)
         self._pack_meshes()
         self.terms: list[ForceTerm] = []
+        effects.attach(self, config.effects)
         self.step_count = 0
         self._evaluate_forces(0.0)
         self._check_initial_overlaps(path)
@@ -194,14 +195,10 @@ class Simulation:
         else:
             from dem import geometry
 
-            function = getattr(geometry, wall.generator, None)
-            if not callable(function) or wall.generator.startswith("_"):
-                raise InputError(f"{here}.generator", f"{wall.generator!r} is not a function of "
-                                                      "dem.geometry")
-            try:
-                trimesh_mesh = function(**wall.params)
-            except TypeError as error:
-                raise InputError(f"{here}.params", str(error)) from None
+            if wall.generator not in geometry.PARTS:
+                raise InputError(f"{here}.generator", f"{wall.generator!r} is not a part of "
+                                 f"dem.geometry; known: {', '.join(geometry.PARTS)}")
+            trimesh_mesh = geometry.build(wall.generator, wall.params, f"{here}.params")
             self.add_mesh(wall.name, trimesh_mesh.vertices, trimesh_mesh.faces,
                           self.material_names[material_id], path=here)
         self.set_mesh_motion(wall.name, wall.position_m, wall.quaternion_wxyz,

@@ -107,6 +107,7 @@ def test_effects_block_is_off_by_default_and_checks_input():
 
 
 def _sim(particles, gravity, youngs_Pa=1.0e8, effects_block=None):
+    """A solver built from a plain ``dem:`` block whose ``effects:`` switches the terms on."""
     from dem.simulation import Simulation
 
     sim = Simulation.from_dict({
@@ -116,9 +117,9 @@ def _sim(particles, gravity, youngs_Pa=1.0e8, effects_block=None):
         "pairs": [{"materials": ["grain", "grain"], "restitution": 0.5, "static_friction": 0.5,
                    "rolling_friction": 0.005}],
         "particles": {"explicit": particles},
+        "effects": effects_block or {},
     })
-    terms = effects.attach(sim, load(effects.EffectsConfig, effects_block or {}))
-    return sim, terms
+    return sim, sim.terms
 
 
 def test_falling_grain_in_the_solver_reaches_the_drag_terminal_velocity():
