@@ -120,6 +120,16 @@ def test_bad_input_gives_one_line_naming_the_key(case):
     assert "Traceback" not in done.stderr
 
 
+def test_non_integer_time_step_ratio_names_both_steps():
+    # the twin scenario's DEM step is 2e-6 s; a MuJoCo step of 201 us is 100.5 DEM steps
+    done = _validate("dual_rasp_sampling_enceladus",
+                     "--set=twin.coupling.mujoco_timestep_s=0.000201")
+    assert done.returncode == 2
+    line, = done.stderr.strip().splitlines()
+    assert "twin.coupling.mujoco_timestep_s" in line and "0.000201 s" in line and "2e-06 s" in line
+    assert "not an integer multiple" in line
+
+
 def test_malformed_yaml_names_file_and_line(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("kind: dem\nname: bad\ndem:\n  materials: {ysz: [1, 2\n")

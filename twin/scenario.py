@@ -144,9 +144,10 @@ def block_classes(kind: str) -> dict[str, tuple[type, bool]]:
 def validate(raw: dict, deep: bool = False) -> Scenario:
     """Check every key of the scenario mapping `raw`; raise InputError naming the first bad one.
 
-    With `deep`, a ``dem`` scenario is also built once (:func:`probe_dem`) so that cross-field
-    checks (materials and pairs used, mesh files, the time step against eq. 4.21, initial
-    overlaps) are made without running it, and every point of a sweep is validated.
+    With `deep`, a ``dem`` or ``twin`` scenario is also built once (:func:`probe_dem`,
+    :func:`probe_twin`) so that cross-field checks (materials and pairs used, mesh files, the
+    time step against eq. 4.21, initial overlaps, joint and body names, the integer MuJoCo/DEM
+    step ratio) are made without running it, and every point of a sweep is validated.
     """
     if not isinstance(raw, dict):
         raise InputError("", "a scenario is a mapping of keys at the top level")
@@ -175,6 +176,8 @@ def validate(raw: dict, deep: bool = False) -> Scenario:
             blocks[key] = _defaults(cls, key)
     if deep and header.kind == "dem":
         probe_dem(raw["dem"])
+    if deep and header.kind == "twin":
+        probe_twin(blocks["twin"], raw.get("dem"))
     if deep and header.kind == "sweep":
         from twin.sweep import plan  # each point, validated (sweep imports this module)
 
@@ -192,15 +195,10 @@ def _defaults(cls: Any, key: str) -> Any:
         return None
 
 
-def probe_dem(raw_dem: dict) -> None:
-    """Build the DEM simulation of a ``dem:`` block to run its cross-field checks (InputError).
-
-    A generated bed is not poured for this: it is replaced by one particle of the bed's material
-    and radius placed far from every wall, which leaves the material, pair, mesh and time-step
-    checks unchanged and costs nothing.
-    """
-    from dem.simulation import Simulation
-
+def _probe_block(raw_dem: dict) -> dict:
+    """A copy of a ``dem:`` block whose generated bed is one particle of the bed's material and
+    radius resting at the centre of the bed's floor (no pouring; the material, pair, mesh and
+    time-step checks see the same inputs)."""
     probe = copy.deepcopy(raw_dem)
     particles = probe.get("particles")
     bed = particles.get("bed") if isinstance(particles, dict) else None
@@ -208,12 +206,27 @@ def probe_dem(raw_dem: dict) -> None:
         from dem.beds import BedConfig
 
         config = load(BedConfig, bed, "dem.particles.bed")
-        far = 1.0e3
+        x, y, z = config.origin_m
         probe["particles"] = {"explicit": [{"material": config.material,
                                             "radius_m": config.radius_m,
-                                            "position_m": [far, far, far]}]}
-        probe.pop("domain", None)
-    Simulation.from_dict(probe)
+                                            "position_m": [x, y, z + 1.01 * config.radius_m]}]}
+    return probe
+
+
+def probe_twin(twin: Any, raw_dem: dict | None) -> None:
+    """Assemble the twin of a ``kind: twin`` scenario (model, motions, DEM, coupling) without
+    stepping it, the DEM bed replaced as in :func:`_probe_block` (InputError)."""
+    from twin.twin_run import TwinRun
+
+    TwinRun(twin, None if raw_dem is None else _probe_block(raw_dem))
+
+
+def probe_dem(raw_dem: dict) -> None:
+    """Build the DEM simulation of a ``dem:`` block (bed as in :func:`_probe_block`) to run its
+    cross-field checks (InputError)."""
+    from dem.simulation import Simulation
+
+    Simulation.from_dict(_probe_block(raw_dem))
 
 
 def library(directory: Path = LIBRARY_DIR) -> list[Path]:
