@@ -464,3 +464,18 @@ def test_interrupted_twin_run_resumes_bit_for_bit(tmp_path):
             for key in a.files:
                 assert np.array_equal(a[key], b[key]), (name, key)
     assert results["applied_impulse_Ns"] == expected["applied_impulse_Ns"]
+
+
+def test_drive_without_servoed_joints_leaves_the_model_free():
+    # No motion phase and no held joint: the drive servoes nothing, so a coupled run is a plain
+    # passive MuJoCo run (regression: empty index arrays used to be float and raise IndexError).
+    cfg = load(CouplingConfig, {**COUPLED, "servo_frequency_hz": 100.0})
+    model, data = arm()
+    drive = ServoDrive(model, data, plan_for(model, []), cfg)
+    assert drive.actuator_ids.size == 0
+    coupler = Coupler(model, data, cfg, drive=drive)
+    plain_model, plain = arm()
+    for _ in range(200):
+        coupler.step()
+        mujoco.mj_step(plain_model, plain)
+    assert np.array_equal(data.qpos, plain.qpos)

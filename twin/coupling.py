@@ -134,14 +134,15 @@ class ServoDrive:
                 _name_id(model, mujoco.mjtObj.mjOBJ_JOINT, n, f"{path}.{key}")
                 if n not in plan.joint_names and n not in held:
                     held.append(n)
-        held_ids = [model.joint(n).id for n in held]
+        held_ids = np.array([model.joint(n).id for n in held], dtype=np.int64)
+        # Servoed joints: the plan's, then those only held (and disturbed) at the start pose.
         self.joint_names = plan.joint_names + held
-        """Servoed joints: the plan's, then those only held (and disturbed) at the start pose."""
-        joint_ids = np.concatenate([plan.joint_ids, np.array(held_ids, dtype=np.int64)])
+        joint_ids = np.concatenate([np.asarray(plan.joint_ids, dtype=np.int64), held_ids])
         self.qpos_adr = model.jnt_qposadr[joint_ids]
         self.dof_adr = model.jnt_dofadr[joint_ids]
         self._held_q = data.qpos[model.jnt_qposadr[held_ids]].copy()
-        self.actuator_ids = np.array([_position_actuator(model, j, path) for j in joint_ids])
+        self.actuator_ids = np.array([_position_actuator(model, j, path) for j in joint_ids],
+                                     dtype=np.int64)
         probe = mujoco.MjData(model)
         probe.qpos[:] = data.qpos
         probe.qpos[plan.qpos_adr] = plan.initial_q
