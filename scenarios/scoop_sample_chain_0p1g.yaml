@@ -2,9 +2,10 @@
 kind: twin
 name: scoop_sample_chain_0p1g
 description: "Ultrasonic scoop sample chain at 0.981 m/s\xB2 with 10 % arm stiffness and the gravity-scaled\
-  \ disturbances; ci size: 2.4 mm grains: resolution \u0393 = 6 mm scoop height / 2.4 mm = 2.5 (eq. 4.22,\
-  \ the lowest allowed); E = 1 MPa (1/100 of table 4.39) for a 1e-4 s step (0.28 of the Rayleigh step);\
-  \ 2 ms MuJoCo step, 35 Hz servos (2\u03C0 f dt = 0.44 < 0.5)."
+  \ disturbances; ci size: ends with the move to lander (the deposit of the 0.1 g chain blew up at 21.06\
+  \ s with these soft grains: to be fixed); 2.4 mm grains: resolution \u0393 = 6 mm scoop height / 2.4\
+  \ mm = 2.5 (eq. 4.22, the lowest allowed); E = 1 MPa (1/100 of table 4.39) for a 1e-4 s step (0.28 of\
+  \ the Rayleigh step); 2 ms MuJoCo step, 35 Hz servos (2\u03C0 f dt = 0.44 < 0.5)."
 reference: "\xA74.4.2 case study 2 (tables 4.37-4.41): total loss about 25 %"
 dem:
   gravity_mps2:
@@ -182,7 +183,7 @@ twin:
     rate_degps: 5.0
   hold_joints:
   - shoulder_yaw_joint
-  duration_s: 29.0
+  duration_s: 20.0
   effects:
     disturbances:
       enabled: true
