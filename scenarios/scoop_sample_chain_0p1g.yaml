@@ -40,14 +40,14 @@ dem:
     rolling_friction: 0.005
   particles:
     bed:
-      length_m: 0.125
+      length_m: 0.12
       width_m: 0.02
       height_m: 0.01
       radius_m: 0.0012
       material: particle
       wall_material: al6061
       origin_m:
-      - 0.9025
+      - 0.925
       - 0.0
       - -0.0135
       seed: 0
@@ -68,7 +68,7 @@ dem:
   - type: plane
     name: channel_back
     point_m:
-    - 0.84
+    - 0.865
     - 0.0
     - 0.0
     normal:
@@ -79,7 +79,7 @@ dem:
   - type: plane
     name: channel_front
     point_m:
-    - 0.965
+    - 0.985
     - 0.0
     - 0.0
     normal:
@@ -111,11 +111,11 @@ dem:
     material: al6061
   domain:
     min_m:
-    - 0.83
+    - 0.855
     - -0.02
     - -0.0235
     max_m:
-    - 0.975
+    - 0.995
     - 0.02
     - 0.25
 twin:
@@ -126,13 +126,13 @@ twin:
   - type: rotate
     name: pre_tilt
     joint: scoop_wrist_joint
-    angle_deg: 25.0
+    angle_deg: 8.5
     rate_degps: 10.0
     ramp_s: 0.3
   - type: rotate
     name: deploy
     joint: shoulder_pitch_joint
-    angle_deg: 0.446
+    angle_deg: 0.35
     rate_degps: 0.637
     ramp_s: 0.2
   - type: rotate
@@ -143,38 +143,38 @@ twin:
   - type: rotate
     name: ascend
     joint: shoulder_pitch_joint
-    angle_deg: -0.297245
-    rate_degps: 0.07431125
+    angle_deg: -0.311291
+    rate_degps: 0.07782275
     start_s: after_previous
   - type: rotate
     name: ascend_elbow
     joint: elbow_joint
-    angle_deg: -4.406186
-    rate_degps: 1.1015465
+    angle_deg: -4.378715
+    rate_degps: 1.09467875
     start_s: with_previous
   - type: rotate
     name: ascend_scoop
     joint: scoop_wrist_joint
-    angle_deg: 4.703431
-    rate_degps: 1.17585775
+    angle_deg: 4.690006
+    rate_degps: 1.1725015
     start_s: with_previous
   - type: rotate
     name: move_to_lander
     joint: shoulder_pitch_joint
-    angle_deg: -14.459356
-    rate_degps: 3.614839
+    angle_deg: -14.579763
+    rate_degps: 3.64494075
     start_s: after_previous
   - type: rotate
     name: move_to_lander_elbow
     joint: elbow_joint
-    angle_deg: 29.097561
-    rate_degps: 7.27439025
+    angle_deg: 29.357066
+    rate_degps: 7.3392665
     start_s: with_previous
   - type: rotate
     name: move_to_lander_scoop
     joint: scoop_wrist_joint
-    angle_deg: -14.638205
-    rate_degps: 3.65955125
+    angle_deg: -14.777303
+    rate_degps: 3.69432575
     start_s: with_previous
   - type: rotate
     name: deposit

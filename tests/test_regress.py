@@ -4,7 +4,7 @@ The three scoop-chain runs (seed 0) are made once for the module; the two mutati
 the 0.1 g chain with a changed particle-tool restitution (must move the figures) and with a
 changed output interval (must not). The tests that run chains need the measured baseline
 ``regress/baseline.json`` and are skipped until it is committed (see docs/studies.md: the ci
-chain still loses its whole sample in ascend at every gravity, so the trend test would fail).
+chain loses 85 % in the move to lander at 1 g and blows up there at 0.1 and 0.01 g).
 """
 
 import math

@@ -13,9 +13,10 @@ sizes only in the size parameters of :data:`SCOOP_SIZES`. The files are complete
 
 **Ultrasonic scoop sample chain (§4.4, tables 4.37–4.41).** IBARM carries the curved scoop
 (20 × 8 × 6 mm; its mesh is open at +x of the scoop frame, the mouth, and closed at −x, where
-the model's ``scoop_tip_site`` sits) through: ``pre_tilt`` (wrist +25°, the scoop swings up clear
-of the bed), ``deploy`` (shoulder pitch lowers the tilted scoop 7 mm onto the bed surface),
-``scooping`` (wrist −17° at 2.5 °/s on the 10 cm radius, mouth first), ``ascend`` (40 mm up at
+the model's ``scoop_tip_site`` sits) through: ``pre_tilt`` (wrist +8.5°), ``deploy`` (shoulder
+pitch lowers the tilted scoop 5.5 mm into the bed, which starts 1 mm under the scoop of the home
+pose), ``scooping`` (wrist −17° at 2.5 °/s on the 10 cm radius, mouth first through the lowest
+point, ending mouth-up), ``ascend`` (40 mm up at
 10 mm/s), ``move_to_lander`` (40 mm along +x at 10 mm/s; table 4.38 gives no direction, +x keeps
 the bed channel shortest) and ``deposit`` (wrist +40° at 5 °/s, pouring over the mouth), then a
 rest to the 29 s of table 4.37. Ascend and move are straight lines of
@@ -112,18 +113,18 @@ SCOOP_CAVITY_MAX_M = (0.0095, 0.0036, -0.0925)
 """Cavity box in the scoop frame (dem.geometry.curved_scoop: 0.5 mm walls, rim at r = 94 mm,
 plus 1.5 mm above the rim for the heap)."""
 
-CHANNEL_X_M = (0.840, 0.965)
+CHANNEL_X_M = (0.865, 0.985)
 """Channel along x: from behind the scoop at the start of scooping to ahead of it in deposit,
 where the 0.01 g disturbance swings it ±30 mm along x (checked on the MJCF kinematics in the
 tests).
 The bed fills it: spheres with μr = 0.005 (table 4.40) slump almost flat into any empty part
 (measured: a 12 mm bed filling 60 % of the channel spread to two layers before scooping)."""
 
-PRE_TILT_DEG = 25.0
-"""Wrist angle that lifts the whole scoop clear of the bed (its mouth 5.9 mm above z = 0)."""
-DEPLOY_DEG = 0.446
-"""Shoulder pitch that lowers the tilted scoop 7 mm, its mouth onto the top grains; the 17°
-scooping arc then ends with the scoop bottom ~4 mm under the bed surface."""
+PRE_TILT_DEG = 8.5
+"""Wrist angle at the start of the 17° arc, which passes the lowest point and ends mouth-up."""
+DEPLOY_DEG = 0.35
+"""Shoulder pitch that lowers the scoop 5.5 mm: the lowest point of the scooping arc lies ~4.5 mm
+under the bed surface."""
 
 
 SCOOP_PHASES = ("scooping", "ascend", "move_to_lander", "deposit")
