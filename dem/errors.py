@@ -9,6 +9,9 @@ class InputError(ValueError):
         self.message = message
         super().__init__(f"{path}: {message}" if path else message)
 
+    def __reduce__(self):
+        return (InputError, (self.path, self.message))
+
 
 class BlowUpError(RuntimeError):
     """The integration became unphysical (NaN, overlap beyond the allowed fraction of a radius)."""
@@ -21,3 +24,6 @@ class BlowUpError(RuntimeError):
         super().__init__(
             f"simulation blew up at step {step} (t = {time_s:.6g} s), particle {particle}: {reason}"
         )
+
+    def __reduce__(self):
+        return (BlowUpError, (self.step, self.time_s, self.particle, self.reason))

@@ -17,6 +17,7 @@ from pathlib import Path
 from dem.errors import BlowUpError, InputError
 from twin import scenario as scenarios
 from twin.checkpoint import Interrupted
+from twin.regress import add_regress_parser, run_regress
 from twin.rundir import RunDir
 from twin.sweep import SweepIncomplete
 
@@ -80,6 +81,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--steps", type=int, default=200, help="steps timed after the warm-up")
     b.add_argument("--bed", type=Path, help="start from this configuration (.npz)")
     b.add_argument("--json", action="store_true", help="print a JSON object")
+
+    add_regress_parser(sub)
     return parser
 
 
@@ -214,8 +217,8 @@ def cmd_bench(args) -> int:
 
 
 COMMANDS = {"validate": cmd_validate, "list": cmd_list, "schema": cmd_schema, "run": cmd_run,
-            "mistral": cmd_mistral,
-            "sweep": cmd_sweep, "bench": cmd_bench}
+            "mistral": cmd_mistral, "sweep": cmd_sweep, "bench": cmd_bench,
+            "regress": run_regress}
 
 
 def main(argv: list[str] | None = None) -> int:
