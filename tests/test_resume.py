@@ -82,7 +82,9 @@ def test_sigkill_then_resume_equals_clean_run(tmp_path, clean_results):
     process.send_signal(signal.SIGKILL)
     process.wait(timeout=30)
     assert not (tmp_path / "results.json").exists()
-    step_at_kill = json.loads((tmp_path / "checkpoint" / "checkpoint.json").read_text())["step"]
+    # The npz is the atomic record (the json beside it is a readable copy written after it, so a
+    # kill may fall between the two).
+    step_at_kill = Checkpointer(tmp_path / "checkpoint").load().meta["step"]
     assert 0 < step_at_kill < N_STEPS
     assert _start(tmp_path).wait(timeout=120) == 0
     # bit-identical: same seed, generator state restored from the checkpoint
