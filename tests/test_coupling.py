@@ -391,6 +391,22 @@ def test_lander_loaded_through_the_arm_rests_on_its_footpads_in_equilibrium():
     # Rigid-body equilibrium: the ground carries the weight's normal part and the tool load.
     assert normal == pytest.approx(weight - load_N[2], rel=0.005)
     assert weight == pytest.approx(model.body_mass.sum() * 0.113 * math.cos(math.radians(10)))
+    # Split between the three footpads: statically determinate in the vertical. With moments
+    # about a point on the ground plane, the footpads' tangential forces drop out of the x and
+    # y moments, so N_i follow from the total load and the two moments of weight and tool load.
+    pads = [model.geom(f"footpad{k}_geom").id for k in (1, 2, 3)]
+    contacts = data.contact.geom[: data.ncon]
+    points = np.array([data.contact.pos[: data.ncon][(contacts == g).any(axis=1)].mean(axis=0)
+                       for g in pads])
+    ground = np.array([0.0, 0.0, points[:, 2].mean()])
+    gravity_N = model.body_mass.sum() * model.opt.gravity
+    tool_points = [data.xpos[model.body(b).id] for b in ("cutter_left_link", "cutter_right_link")]
+    moment = np.cross(data.subtree_com[0] - ground, gravity_N)
+    moment += sum(np.cross(p - ground, load_N / 2) for p in tool_points)
+    lever = points - ground
+    statics = np.linalg.solve(np.array([np.ones(3), lever[:, 1], -lever[:, 0]]),
+                              -np.array([gravity_N[2] + load_N[2], moment[0], moment[1]]))
+    assert coupler.footpad_forces()[:, 2] == pytest.approx(statics, rel=0.02)  # issue: 2 %
 
 
 def test_guide_closes_through_the_four_bar_and_door_closes():
