@@ -540,8 +540,8 @@ def curved_scoop(*, length_m: float = 0.020, width_m: float = 0.008, height_m: f
 
     Frame: origin on the joint axis = the bottom's centre of curvature; joint axis = +y; the
     scoop hangs below it, bottom outer face at radius `bottom_radius_m`, centred on -z; `length_m`
-    is the arc length of the outer bottom, the open front at -x, the back wall at +x (a positive
-    rotation about +y moves the scoop towards -x, front first). Width along y, height radial.
+    is the arc length of the outer bottom, the open front at +x, the back wall at -x (a negative
+    rotation about +y moves the scoop towards +x, front first). Width along y, height radial.
 
     One closed solid: the U channel (bottom and side walls) swept along the arc, ending in the
     back wall (full cross-section) over the last `wall_thickness_m` of the arc.

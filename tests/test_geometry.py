@@ -1,6 +1,7 @@
 """Parametric tool meshes: closed forms, closedness, outward normals, tooth count, bad input."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -170,3 +171,19 @@ def test_bad_parameters_name_the_key(part, params, key):
 def test_unknown_part_suggests_a_close_match():
     with pytest.raises(InputError, match="collection_cup"):
         geometry.build("colection_cup")
+
+
+def test_scoop_is_open_at_plus_x_where_the_models_tip_site_is():
+    # The documented frame (open front at +x, back wall at -x) must match the mesh: faces across
+    # the channel's cross-section (inside the side walls, between floor and top) can only belong
+    # to the back wall. The MJCF's front-edge site must sit at the open end.
+    import mujoco
+
+    scoop = geometry.curved_scoop()
+    centre = scoop.triangles_center
+    radial = np.hypot(centre[:, 0], centre[:, 2])
+    across = (np.abs(centre[:, 1]) < 0.003) & (radial > 0.095) & (radial < 0.099)
+    assert across.any() and (centre[across, 0] < 0).all()
+    xml = Path(__file__).resolve().parents[1] / "models/ultrasonic_scoop/ultrasonic_scoop.xml"
+    model = mujoco.MjModel.from_xml_path(str(xml))
+    assert model.site("scoop_tip_site").pos[0] > 0

@@ -12,8 +12,8 @@ one template per study, so the three gravities of the scoop chain differ only in
 sizes only in the size parameters of :data:`SCOOP_SIZES`. The files are complete and explicit.
 
 **Ultrasonic scoop sample chain (§4.4, tables 4.37–4.41).** IBARM carries the curved scoop
-(20 × 8 × 6 mm; its mesh is open at +x of the scoop frame, the mouth, and closed at −x, where
-the model's ``scoop_tip_site`` sits) through: ``pre_tilt`` (wrist +8.5°), ``deploy`` (shoulder
+(20 × 8 × 6 mm; its mesh is open at +x of the scoop frame, the mouth, where the model's
+``scoop_tip_site`` sits, and closed at −x) through: ``pre_tilt`` (wrist +8.5°), ``deploy`` (shoulder
 pitch lowers the tilted scoop 5.5 mm into the bed, which starts 1 mm under the scoop of the home
 pose), ``scooping`` (wrist −17° at 2.5 °/s on the 10 cm radius, mouth first through the lowest
 point, ending mouth-up), ``ascend`` (40 mm up at

@@ -94,7 +94,7 @@
                     <geom name="horn_visual" class="scoop_visual" size="0.006 0.047" pos="0 0 -0.047" type="capsule"/>
                     <geom name="scoop_visual" class="scoop_mesh" pos="7.26415e-18 2.45569e-25 8.18789e-16" quat="1 0 0 0" mesh="curved_scoop"/>
                     <site name="scoop_site" pos="0 0 -0.097" group="4"/>
-                    <site name="scoop_tip_site" pos="-0.01 0 -0.0995" group="4"/>
+                    <site name="scoop_tip_site" pos="0.01 0 -0.0995" group="4"/>
                   </body>
                 </body>
               </frame>

@@ -45,7 +45,7 @@
         <geom name="scoop_visual" class="scoop_mesh" mesh="curved_scoop"/>
         <!-- centre of the scoop cavity and its open front (leading) edge -->
         <site name="scoop_site" pos="0 0 -0.097" group="4"/>
-        <site name="scoop_tip_site" pos="-0.01 0 -0.0995" group="4"/>
+        <site name="scoop_tip_site" pos="0.01 0 -0.0995" group="4"/>
       </body>
     </body>
   </worldbody>
