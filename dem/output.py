@@ -23,7 +23,7 @@ MAX_FRAME_BYTES = 4 * 2**30
 
 
 def run_dem_scenario(raw_scenario: dict, out_dir: str | Path, seed: int = 0,
-                     progress: Callable[[int, int], None] | None = None,
+                     progress: Callable[[float, int, int], None] | None = None,
                      checkpointer=None) -> dict:
     """Simulate ``dem.duration_s`` of the scenario's ``dem:`` block and write the outputs.
 
@@ -36,7 +36,7 @@ def run_dem_scenario(raw_scenario: dict, out_dir: str | Path, seed: int = 0,
         raw_scenario: the scenario mapping (``dem:`` and optional ``output:`` blocks are read).
         out_dir: output folder (created).
         seed: random seed (beds).
-        progress: called as ``progress(steps_done, steps_total)`` after every frame.
+        progress: called as ``progress(time_s, steps_done, n_particles)`` after every frame.
         checkpointer: a ``twin.checkpoint.Checkpointer`` or None.  If it holds a checkpoint the
             run resumes from it (bit for bit: simulation state and the frames saved so far);
             ``poll`` is called after every frame.
@@ -81,7 +81,7 @@ def run_dem_scenario(raw_scenario: dict, out_dir: str | Path, seed: int = 0,
         sim.step(min(every, total - sim.step_count) if every else total)
         record()
         if progress is not None:
-            progress(sim.step_count, total)
+            progress(sim.time_s, sim.step_count, sim.n_particles)
         if checkpointer is not None:
             checkpointer.poll(sim.time_s, sim.step_count, snapshot)
     wall_s = time.perf_counter() - started

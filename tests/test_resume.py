@@ -141,14 +141,6 @@ def _figures(run_dir: Path) -> dict:
 
 
 def test_dem_run_killed_or_interrupted_then_resumed_equals_clean_run(tmp_path):
-    from twin.runners import resumable
-    from twin.scenario import NotAvailable
-
-    try:
-        if not resumable("dem"):
-            pytest.skip("dem.output.run_dem_scenario takes no checkpointer yet")
-    except (NotAvailable, LookupError) as exc:
-        pytest.skip(str(exc))
     args = ["drop_ysz_150mm", "--set", "dem.duration_s=1.5e-3", "--set", "output.interval_s=1e-5",
             "--checkpoint-every", "1e-4", "--no-progress"]
     clean, killed = tmp_path / "clean", tmp_path / "killed"
@@ -194,10 +186,6 @@ ARM_MJCF = """
 def test_twin_run_killed_then_resumed_equals_clean_run(tmp_path):
     import yaml
 
-    from twin.runners import resumable
-
-    if not resumable("twin"):
-        pytest.skip("twin_run.run_twin_scenario takes no checkpointer")
     (tmp_path / "arm.xml").write_text(ARM_MJCF)
     scenario = tmp_path / "arm.yaml"
     scenario.write_text(yaml.safe_dump({

@@ -11,8 +11,7 @@ import yaml
 
 from dem.errors import InputError
 from twin import cli
-from twin.runners import runner
-from twin.scenario import NotAvailable, library, load_raw, min_scale, scale_scenario, validate
+from twin.scenario import library, load_raw, min_scale, scale_scenario, validate
 
 FILES = library()
 SMOKE_SCALE = 0.001  # a 187,500-particle bed becomes ~190 particles (small beds: less shrunk)
@@ -42,13 +41,6 @@ def _smoke(raw: dict) -> dict:
     return raw
 
 
-def _kind_runs(raw: dict) -> None:
-    """NotAvailable if the scenario's runner (a sweep: its base's) has not landed."""
-    runner(raw["kind"])
-    if raw["kind"] == "sweep":
-        _kind_runs(raw["sweep"]["base"])
-
-
 def test_library_is_not_empty():
     assert len(FILES) >= 9  # 6 drop tests + 3 MISTRAL cases at least
 
@@ -56,10 +48,7 @@ def test_library_is_not_empty():
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
 def test_scenario_validates_and_names_its_reference(path):
     raw = load_raw(path)
-    try:
-        scenario = validate(raw, deep=True)
-    except NotAvailable as exc:
-        pytest.skip(str(exc))
+    scenario = validate(raw, deep=True)
     assert scenario.name == path.stem  # file name = scenario name: `twin run <name>` works
     assert "§" in scenario.header.reference or "table" in scenario.header.reference
 
@@ -67,11 +56,7 @@ def test_scenario_validates_and_names_its_reference(path):
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
 def test_scenario_runs_at_small_scale(path, tmp_path, capsys):
     raw = _smoke(load_raw(path))
-    try:
-        _kind_runs(raw)
-        validate(raw)
-    except NotAvailable as exc:
-        pytest.skip(str(exc))
+    validate(raw)
     out = tmp_path / "run"
     smoke_file = tmp_path / path.name
     smoke_file.write_text(yaml.safe_dump(raw))

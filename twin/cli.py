@@ -114,12 +114,10 @@ def cmd_schema(args) -> int:
     from dem.schema import describe
 
     if args.kind in scenarios.KIND_LOADERS:
-        loader = scenarios._import(scenarios.KIND_LOADERS[args.kind])
-        config_class = typing.get_type_hints(loader).get("return")
+        config_class = typing.get_type_hints(scenarios.KIND_LOADERS[args.kind]).get("return")
         tables = {"": (config_class, True)}
     else:
-        tables = {key: value for key, value in scenarios.block_classes(args.kind).items()}
-        tables = {"": (scenarios.Header, True), **tables}
+        tables = {"": (scenarios.Header, True), **scenarios.KIND_BLOCKS[args.kind]}
     for key, (cls, _) in tables.items():
         for member in typing.get_args(cls) or (cls,):
             for path, type_name, unit, doc in describe(member, f"{key}." if key else ""):
@@ -171,17 +169,16 @@ def cmd_run(args) -> int:
 
 
 def cmd_mistral(args) -> int:
-    from twin.runners import runner
+    from twin.mistral_run import run_mistral
 
     raw = scenarios.load_raw(args.file, args.overrides)
     scenario = scenarios.validate(raw)
     if scenario.kind != "mistral":
         raise InputError("kind", f"'{scenario.kind}': twin mistral needs a kind: mistral scenario")
-    run = runner("mistral")
     out = args.out
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    run(raw, list(args.overrides), out, args.json)
+    run_mistral(raw, list(args.overrides), out, args.json)
     return 0
 
 
@@ -200,10 +197,8 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    try:
-        from dem.bench import run_bench
-    except ModuleNotFoundError as exc:
-        raise scenarios.NotAvailable("dem", f"dem.bench ({exc.name})") from None
+    from dem.bench import run_bench
+
     if args.bed is not None and not args.bed.is_file():
         raise InputError("--bed", f"{args.bed}: no such file")
     result = run_bench(particles=args.particles, threads=args.threads, steps=args.steps,

@@ -9,72 +9,48 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
+from dem.output import run_dem_scenario
 from twin.checkpoint import Checkpointer
+from twin.mistral_run import run_mistral
 from twin.progress import Progress
 from twin.rundir import RunDir
-from twin.scenario import NotAvailable, Scenario, _import
+from twin.scenario import Scenario
+from twin.sweep import run_sweep_scenario
+from twin.twin_run import run_twin_scenario
 
 log = logging.getLogger("twin.run")
 
-#: Where each kind's runner lives (first importable one wins): ``"module:function"``.
-#: (``dem`` is :func:`run_dem` here, around ``dem.output:run_dem_scenario``.)
-RUNNERS: dict[str, tuple[str, ...]] = {
-    "mistral": ("twin.mistral_run:run_mistral",),
-    "twin": ("twin.twin_run:run_twin_scenario", "twin.coupling:run_twin_scenario"),
-    "sweep": ("twin.sweep:run_sweep_scenario",),
-}
-
 CHECKPOINT_DIR = "checkpoint"
-
-
-def runner(kind: str) -> Callable:
-    """The function that runs scenarios of `kind`; NotAvailable if its module has not landed."""
-    if kind == "dem":
-        try:
-            _import("dem.output:run_dem_scenario")
-        except LookupError as exc:
-            raise NotAvailable("dem", str(exc.args[0])) from None
-        return run_dem
-    for target in RUNNERS[kind]:
-        try:
-            return _import(target)
-        except LookupError:
-            continue
-    raise NotAvailable(kind, " or ".join(RUNNERS[kind]))
 
 
 def run_dem(scenario: Scenario, out_dir: Path, seed: int, progress: Progress,
             checkpointer: Checkpointer | None) -> dict:
     """A ``kind: dem`` run (:func:`dem.output.run_dem_scenario`), then its ``analysis:`` and
     ``experiment:`` blocks, if any, on the saved frames."""
-    try:
-        run_dem_scenario = _import("dem.output:run_dem_scenario")
-    except LookupError as exc:
-        raise NotAvailable("dem", str(exc.args[0])) from None
-    explicit = scenario.blocks["dem"].particles.explicit
-    n_particles = len(explicit) if explicit else 0  # a bed's count is known once it is built
-
-    def steps_done(done: int, total: int) -> None:  # dem.output reports (steps done, total)
-        progress(progress.duration_s * done / max(total, 1), done, n_particles)
-
-    available = {"raw_scenario": scenario.raw, "out_dir": out_dir, "seed": seed,
-                 "progress": steps_done, "checkpointer": checkpointer}  # given if it takes them
-    results = run_dem_scenario(**_accepted(run_dem_scenario, available)) or {}
     from twin.analysis import analyse
+    from twin.experiment import measure
 
+    results = run_dem_scenario(scenario.raw, out_dir, seed=seed, progress=progress,
+                               checkpointer=checkpointer)
     results = {**results, **analyse(scenario.blocks.get("analysis"), out_dir)}
     test = scenario.blocks.get("experiment")
     if test is not None:
-        from twin.experiment import measure
-
         results = {**results, **measure(test, scenario.blocks["dem"], out_dir)}
     return results
 
 
+#: The function that runs each kind of scenario.
+RUNNERS: dict[str, Callable] = {
+    "dem": run_dem,
+    "mistral": run_mistral,
+    "twin": run_twin_scenario,
+    "sweep": run_sweep_scenario,
+}
+
+
 def resumable(kind: str) -> bool:
     """Whether runs of `kind` take a checkpointer (write checkpoints, resume, stop on Ctrl-C)."""
-    run = _import("dem.output:run_dem_scenario") if kind == "dem" else runner(kind)
-    return "checkpointer" in inspect.signature(run).parameters
+    return "checkpointer" in inspect.signature(RUNNERS[kind]).parameters
 
 
 def duration_s(scenario: Scenario) -> float:
@@ -101,7 +77,7 @@ def run_scenario(
     ``results.json``. Keyword arguments a runner does not take (``progress``, ``checkpointer``)
     are not passed to it.
     """
-    run = runner(scenario.kind)
+    run = RUNNERS[scenario.kind]
     started = time.perf_counter()
     log.info("running %s scenario %s (seed %d)", scenario.kind, scenario.name, seed)
     available = {

@@ -9,9 +9,8 @@ A scenario is one YAML mapping::
     dem: {...}                     # the blocks the kind allows (see KIND_BLOCKS)
     output: {...}
 
-Each block's schema lives next to the code that uses it; :data:`KIND_BLOCKS` names it as
-``"module:Class"`` and it is imported when first needed, so a kind whose code has not landed
-reports "not available yet" instead of failing the whole package.
+Each block's schema lives next to the code that uses it; :data:`KIND_BLOCKS` collects them
+per kind, and :data:`KIND_LOADERS` names the kinds validated whole by their own module.
 
 ``--scale F`` (:func:`scale_scenario`) shrinks a scenario for quick looks: see its docstring.
 """
@@ -21,48 +20,38 @@ from __future__ import annotations
 import copy
 import dataclasses
 import difflib
-import importlib
 import math
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Callable, Literal
 
+from dem.config import DemConfig, OutputConfig
 from dem.errors import InputError
 from dem.schema import apply_override, block, dump, load, load_yaml_file, spec
+from twin.analysis import AnalysisConfig
+from twin.experiment import Experiment
+from twin.mistral_config import load_scenario as load_mistral_scenario
+from twin.sweep_config import SweepConfig
+from twin.twin_config import TWIN_BLOCKS
 
 KINDS = ("mistral", "dem", "twin", "sweep")
 
-#: Kinds assembled here from blocks: top-level key -> (``"module:Class"`` of its @block schema or
-#: of a union of @blocks told apart by ``type``, whether the block is required). An absent
-#: optional block is its defaults (None if it has required keys or is a union).
-KIND_BLOCKS: dict[str, dict[str, tuple[str, bool]]] = {
-    "dem": {"dem": ("dem.config:DemConfig", True), "output": ("dem.config:OutputConfig", False),
-            "experiment": ("twin.experiment:Experiment", False),
-            "analysis": ("twin.analysis:AnalysisConfig", False)},
-    "sweep": {"sweep": ("twin.sweep_config:SweepConfig", True)},
+#: Kinds assembled here from blocks: top-level key -> (@block schema, or a union of @blocks told
+#: apart by ``type``; whether the block is required). An absent optional block is its defaults
+#: (None if it has required keys or is a union).
+KIND_BLOCKS: dict[str, dict[str, tuple[Any, bool]]] = {
+    "dem": {"dem": (DemConfig, True), "output": (OutputConfig, False),
+            "experiment": (Experiment, False), "analysis": (AnalysisConfig, False)},
+    "sweep": {"sweep": (SweepConfig, True)},
+    "twin": TWIN_BLOCKS,
 }
 
-#: Kinds whose blocks are declared by the owning module: ``"module:TABLE"`` of a mapping
-#: key -> (class or ``"module:Class"``, required), merged into KIND_BLOCKS.
-KIND_BLOCK_TABLES: dict[str, str] = {
-    "twin": "twin.twin_config:TWIN_BLOCKS",
-}
-
-#: Kinds whose owning module validates the whole mapping: ``"module:function"`` taking the raw
-#: scenario and returning its loaded config (raising InputError).
-KIND_LOADERS: dict[str, str] = {
-    "mistral": "twin.mistral_config:load_scenario",
+#: Kinds whose own module validates the whole mapping (cross-field checks over every block).
+KIND_LOADERS: dict[str, Callable[[dict], Any]] = {
+    "mistral": load_mistral_scenario,
 }
 
 #: Where ``twin list`` and scenario names look.
 LIBRARY_DIR = Path(__file__).resolve().parents[1] / "scenarios"
-
-
-class NotAvailable(InputError):
-    """A scenario kind whose implementation is not in this checkout yet."""
-
-    def __init__(self, kind: str, missing: str):
-        super().__init__("kind",
-                         f"scenario kind '{kind}' is not available yet ({missing} is missing)")
 
 
 @block
@@ -115,32 +104,6 @@ class Scenario:
         return out
 
 
-def _import(target: str) -> Any:
-    """``"module:attribute"`` imported; LookupError(name) if the module or attribute is absent."""
-    module_name, _, attr = target.partition(":")
-    try:
-        module = importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        if exc.name and (module_name == exc.name or module_name.startswith(exc.name + ".")):
-            raise LookupError(module_name) from None
-        raise
-    if not hasattr(module, attr):
-        raise LookupError(target)
-    return getattr(module, attr)
-
-
-def block_classes(kind: str) -> dict[str, tuple[type, bool]]:
-    """The schema classes of `kind`'s blocks: key -> (class, required); NotAvailable if missing."""
-    try:
-        table = dict(KIND_BLOCKS.get(kind, {}))
-        if kind in KIND_BLOCK_TABLES:
-            table.update(_import(KIND_BLOCK_TABLES[kind]))
-        return {key: (_import(target) if isinstance(target, str) else target, required)
-                for key, (target, required) in table.items()}
-    except LookupError as exc:
-        raise NotAvailable(kind, str(exc.args[0])) from None
-
-
 def validate(raw: dict, deep: bool = False) -> Scenario:
     """Check every key of the scenario mapping `raw`; raise InputError naming the first bad one.
 
@@ -154,12 +117,8 @@ def validate(raw: dict, deep: bool = False) -> Scenario:
     header_names = [f.name for f in dataclasses.fields(Header)]
     header = load(Header, {k: v for k, v in raw.items() if k in header_names})
     if header.kind in KIND_LOADERS:
-        try:
-            loader = _import(KIND_LOADERS[header.kind])
-        except LookupError as exc:
-            raise NotAvailable(header.kind, str(exc.args[0])) from None
-        return Scenario(header, loader(raw), raw)
-    classes = block_classes(header.kind)
+        return Scenario(header, KIND_LOADERS[header.kind](raw), raw)
+    classes = KIND_BLOCKS[header.kind]
     allowed = header_names + list(classes)
     for key in raw:
         if key not in allowed:

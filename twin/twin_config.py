@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from dem.config import DemConfig
 from dem.schema import block, spec
 from twin.coupling import CoupledBody, CouplingConfig
 from twin.disturbances import DisturbanceConfig
@@ -81,6 +82,6 @@ class TwinConfig:
 
 TWIN_BLOCKS = {
     "twin": (TwinConfig, True),
-    "dem": ("dem.config:DemConfig", False),
+    "dem": (DemConfig, False),
 }
 """Blocks of ``kind: twin`` scenarios for ``twin.scenario`` (key -> (class, required))."""
