@@ -31,7 +31,8 @@ class ContactCheck:
     Attributes:
         time_s: (T,).
         slide_margin_N, lift_margin_N: measured L_xy - R_xy and R_z - L_z, (T, n).
-        violated: measured margin below zero (slide or lift), (T, n).
+        violated: a measured limit reached, (T, n): slide margin < 0 or lift margin <= 0 (R_z <=
+            L_z: with K_z = 0 an unloaded pad counts as lifted, as contacts only push).
         violation_steps: step indices with any violated footpad, (k,).
         predicted_reactions_N: MISTRAL R_n for the measured tool wrench, (T, n, 3).
         predicted_slide_margin_N, predicted_lift_margin_N: (T, n).
@@ -42,6 +43,8 @@ class ContactCheck:
         fs_max_N: MISTRAL F_s,max in the instantaneous tool-force direction, (T,); the search
             bound force_max_N where the tool force is zero (no direction).
         utilisation: |F_tool| / F_s,max (>= 1: MISTRAL predicts slide or lift), (T,).
+        fs_max_limit: index into ``twin.mistral.LIMIT_NAMES`` of the limit binding F_s,max, (T,).
+        fs_max_footpad: 0-based footpad binding F_s,max, (T,).
     """
 
     time_s: np.ndarray
@@ -58,6 +61,8 @@ class ContactCheck:
     tool_force_magnitude_N: np.ndarray
     fs_max_N: np.ndarray
     utilisation: np.ndarray
+    fs_max_limit: np.ndarray
+    fs_max_footpad: np.ndarray
 
 
 def _array(name: str, value, shape: tuple) -> np.ndarray:
@@ -91,9 +96,9 @@ def check_footpad_contacts(
         footpad_force_N: ground's force on each footpad, (T, n, 3), LRF.
         tool_force_N: soil's force on the tool (= sampling force on the lander), (T, 3), LRF.
         tool_point_m: where it acts, (3,) or (T, 3), LRF.
-        pads_m: footpad contact points D_n, (n, 3), LRF.
+        pads_m: footpad contact points D_n, (n, 3) or (T, n, 3) (a lander that moves), LRF.
         weight_N: lander weight F_p in the LRF, (3,) (see ``twin.mistral.weight_N``).
-        cg_m: centre of gravity, (3,).
+        cg_m: centre of gravity, (3,) or (T, 3) (an arm moving on the lander), LRF.
         footpad_mu, margin_xy, margin_z, kz_N: μ, M_xy, M_z, K_z (eq. 2.13–2.15).
         time_s: step times (T,); default the step index.
         tool_torque_Nm: soil's torque on the tool about tool_point_m, (T, 3); default zero.
@@ -110,9 +115,11 @@ def check_footpad_contacts(
     tool = _array("tool_force_N", tool_force_N, (steps, 3))
     point = np.asarray(tool_point_m, float)
     point = _array("tool_point_m", point, (3,) if point.ndim == 1 else (steps, 3))
-    pads = _array("pads_m", pads_m, (n_pads, 3))
+    pads = np.asarray(pads_m, float)
+    pads = _array("pads_m", pads, (n_pads, 3) if pads.ndim == 2 else (steps, n_pads, 3))
     weight = _array("weight_N", weight_N, (3,))
-    cg = _array("cg_m", cg_m, (3,))
+    cg = np.asarray(cg_m, float)
+    cg = np.broadcast_to(_array("cg_m", cg, (3,) if cg.ndim == 1 else (steps, 3)), (steps, 3))
     times = np.arange(steps, dtype=float) if time_s is None else _array("time_s", time_s, (steps,))
     torque = (
         np.zeros((steps, 3))
@@ -122,24 +129,24 @@ def check_footpad_contacts(
     if footpad_mu <= 0:
         raise InputError("footpad_mu", f"{footpad_mu!r} is out of range; allowed: 0 < value")
 
-    influence = influence_matrix(pads)  # (n, 3, 6)
-    weight_wrench = wrench(weight, cg)
+    influence = np.broadcast_to(influence_matrix(pads), (steps, n_pads, 3, 6))
+    weight_wrench = wrench(np.broadcast_to(weight, (steps, 3)), cg)
     tool_wrench = wrench(tool, point)
     tool_wrench[:, 3:] += torque
-    predicted = np.einsum("nij,tj->tni", influence, weight_wrench + tool_wrench)
+    predicted = np.einsum("tnij,tj->tni", influence, weight_wrench + tool_wrench)
 
     margins = (footpad_mu, margin_xy, margin_z, kz_N)
     slide, lift = stability_margins_N(measured, *margins)
     pred_slide, pred_lift = stability_margins_N(predicted, *margins)
-    violated = (slide < 0.0) | (lift < 0.0)
+    violated = (slide < 0.0) | (lift <= 0.0)
 
     magnitude = np.linalg.norm(tool, axis=-1)
     direction = np.divide(
         tool, magnitude[:, None], out=np.zeros_like(tool), where=magnitude[:, None] > 0
     )
-    per_newton = np.einsum("nij,tj->tni", influence, wrench(direction, point))
-    r0 = np.broadcast_to(np.einsum("nij,j->ni", influence, weight_wrench), per_newton.shape)
-    fs_max, *_ = fs_max_closed_form(r0, per_newton, *margins, force_max_N)
+    per_newton = np.einsum("tnij,tj->tni", influence, wrench(direction, point))
+    r0 = np.einsum("tnij,tj->tni", influence, weight_wrench)
+    fs_max, limit, footpad, _ = fs_max_closed_form(r0, per_newton, *margins, force_max_N)
     utilisation = np.divide(magnitude, fs_max, out=np.full(steps, np.inf), where=fs_max > 0)
 
     vertical_scale = np.abs(predicted[..., 2].sum(-1))
@@ -159,6 +166,8 @@ def check_footpad_contacts(
         tool_force_magnitude_N=magnitude,
         fs_max_N=fs_max,
         utilisation=utilisation,
+        fs_max_limit=limit,
+        fs_max_footpad=footpad,
     )
 
 

@@ -355,8 +355,14 @@ def timeseries_plots(arrays: Mapping[str, np.ndarray]) -> dict[str, tuple[str, l
             plots[key] = (f"tool_wrench/{mesh}/{quantity}", xyz)
         elif kind == "footpad":
             plots[key] = (f"footpad_loads/{rest.rpartition('.')[0]}", xyz)
+        elif kind == "mistral" and rest.endswith(".force_N"):
+            plots[key] = (f"footpad_loads/{rest.rpartition('.')[0]}_mistral", xyz)
         elif kind == "margin":
             plots[key] = (f"margins/{rest.replace('.', '/')}", None)
+        elif key == "lander.utilisation":
+            plots[key] = ("margins/utilisation", None)
+        elif key == "lander.tool_force_N":
+            plots[key] = ("tool_wrench/sampling_force_N", xyz)
         elif kind in ("region", "status") and rest.endswith(".count"):
             plots[key] = (f"particles_per_region/{kind}_{rest[: -len('.count')]}", None)
         elif kind == "volume" and rest.endswith(".mass_kg"):
@@ -373,11 +379,40 @@ def key_plot_groups(arrays: Mapping[str, np.ndarray]) -> tuple[str, ...]:
     return tuple(sensors + [g for g in fixed if g in groups])
 
 
+#: Length of the largest arrow of each family when force scales are automatic, m.
+ARROW_LENGTH_M = {"reactions": 0.5, "tool": 0.1}
+
+
+def force_arrows(model, arrays: Mapping[str, np.ndarray],
+                 tool_bodies: Mapping[str, str] | None = None) -> dict[str, tuple[str, str, int]]:
+    """Arrows a twin run's time series gives: entity name below ``world/forces`` ->
+    (force key, family, anchor), family ``reactions`` or ``tool``. Anchor: a geom id (footpads,
+    at the geom centre), a body id + ``model.ngeom`` (tools, at the body frame) or -1 (the
+    sampling force, at ``lander.tool_point_m``)."""
+    import mujoco
+
+    arrows: dict[str, tuple[str, str, int]] = {}
+    for key in arrays:
+        kind, _, rest = key.partition(".")
+        if kind in ("footpad", "mistral") and rest.endswith(".force_N"):
+            geom = rest[: -len(".force_N")]
+            gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, geom)
+            if gid >= 0:
+                arrows[geom if kind == "footpad" else f"{geom}_mistral"] = (key, "reactions", gid)
+    for mesh, body in (tool_bodies or {}).items():
+        bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
+        if bid >= 0 and f"tool.{mesh}.force_N" in arrays:
+            arrows[f"tool_{mesh}"] = (f"tool.{mesh}.force_N", "tool", model.ngeom + bid)
+    if "lander.tool_force_N" in arrays and "lander.tool_point_m" in arrays:
+        arrows["sampling_force"] = ("lander.tool_force_N", "tool", -1)
+    return arrows
+
+
 def record_timeseries(
     rec: Recorder,
     arrays: Mapping[str, np.ndarray],
     phases: Mapping[str, tuple[float, float]] | None = None,
-    force_scale_m_per_N: float = 0.01,
+    force_scale_m_per_N: float | None = None,
     max_frames: int = 2000,
     tool_bodies: Mapping[str, str] | None = None,
 ) -> int:
@@ -387,10 +422,16 @@ def record_timeseries(
     kinematics), ``sensor.<site>_<quantity>`` (-> ``plots/<site>/<quantity>``, e.g. wrist and
     base F/T), ``tool.<mesh>.force_N``/``torque_Nm`` (-> ``plots/tool_wrench/<mesh>/...``),
     ``footpad.<geom>.force_N`` (-> ``plots/footpad_loads/<geom>`` and an arrow at the footpad),
-    ``margin.<...>`` (-> ``plots/margins/...``), ``region.<name>.count`` and
+    ``mistral.<geom>.force_N`` (MISTRAL's reaction: ``plots/footpad_loads/<geom>_mistral``, arrow
+    ``<geom>_mistral``), ``lander.tool_force_N`` at ``lander.tool_point_m`` (the sampling force:
+    ``plots/tool_wrench/sampling_force_N``, arrow ``sampling_force``), ``margin.<...>`` and
+    ``lander.utilisation`` (-> ``plots/margins/...``), ``region.<name>.count`` and
     ``status.<name>.count`` (-> ``plots/particles_per_region/...``), ``volume.<name>.mass_kg``
     (-> ``plots/collected_mass/<name>``). `phases` (name -> [start, end] s) gives the phase text;
     `tool_bodies` (mesh -> MuJoCo body) draws each tool force as an arrow at its body.
+    Arrows are ``force_scale_m_per_N`` long per newton; None scales each family (footpad
+    reactions, tool forces) so its largest arrow is :data:`ARROW_LENGTH_M` long (tool forces are
+    millinewtons, reactions tens of newtons); the scales are logged as ``world/forces`` text.
     Rows are decimated to at most `max_frames`. Returns the number of frames logged.
     """
     import mujoco
@@ -401,6 +442,16 @@ def record_timeseries(
     data = mujoco.MjData(model) if model is not None and "joint_qpos" in arrays else None
     plots = timeseries_plots(arrays)
     series = {entity: names for entity, names in plots.values() if names}
+    arrows = force_arrows(model, arrays, tool_bodies) if data is not None else {}
+    scales = {}
+    for family, length in ARROW_LENGTH_M.items():
+        peak = max((float(np.linalg.norm(arrays[key], axis=-1).max(initial=0.0))
+                    for key, fam, _ in arrows.values() if fam == family), default=0.0)
+        scales[family] = (force_scale_m_per_N if force_scale_m_per_N is not None
+                          else length / peak if peak > 0 else 1.0)
+    if arrows:
+        rec.rec.log("world/forces", rr.TextDocument("arrow scales [m/N]: " + ", ".join(
+            f"{family} {scale:.4g}" for family, scale in scales.items())), static=True)
     frames = 0
     for row in range(0, len(times), stride):
         t = float(times[row])
@@ -408,19 +459,14 @@ def record_timeseries(
             data.qpos[:] = arrays["joint_qpos"][row]
             mujoco.mj_kinematics(model, data)
             rec.log_bodies(t, data)
-            for key in arrays:
-                if key.startswith("footpad.") and key.endswith(".force_N"):
-                    geom = key[len("footpad."): -len(".force_N")]
-                    gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, geom)
-                    if gid >= 0:
-                        rec.log_force(t, geom, data.geom_xpos[gid], arrays[key][row],
-                                      force_scale_m_per_N)
-            for mesh, body in (tool_bodies or {}).items():
-                bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
-                key = f"tool.{mesh}.force_N"
-                if bid >= 0 and key in arrays:
-                    rec.log_force(t, f"tool_{mesh}", data.xpos[bid], arrays[key][row],
-                                  force_scale_m_per_N)
+            for name, (key, family, anchor) in arrows.items():
+                if anchor < 0:
+                    point = arrays["lander.tool_point_m"][row]
+                elif anchor < model.ngeom:
+                    point = data.geom_xpos[anchor]
+                else:
+                    point = data.xpos[anchor - model.ngeom]
+                rec.log_force(t, name, point, arrays[key][row], scales[family])
         rec.log_scalars(t, {entity: arrays[key][row] for key, (entity, _) in plots.items()},
                         series=series)
         if phases:

@@ -8,6 +8,7 @@ from dem.config import DemConfig
 from dem.schema import block, spec
 from twin.coupling import CoupledBody, CouplingConfig
 from twin.disturbances import DisturbanceConfig
+from twin.lander_check import LanderCheckConfig
 from twin.motions import Phase
 
 Vec3 = tuple[float, float, float]
@@ -78,6 +79,8 @@ class TwinConfig:
                                          default=None)
     particle_frames: int = spec("particle snapshots saved evenly in particles.npz (0: none)",
                                 default=50, ge=0)
+    lander_check: LanderCheckConfig = spec("MISTRAL checks of the lander's footpad reactions "
+                                           "(twin.lander_check)", default=LanderCheckConfig())
 
 
 TWIN_BLOCKS = {

@@ -24,6 +24,7 @@ from dem.schema import load
 from dem.status import IN_REGION, NAMES as STATUS_NAMES
 from twin.coupling import Coupler, ServoDrive
 from twin.disturbances import DisturbanceModel
+from twin.lander_check import LanderCheck
 from twin.motions import MotionPlan
 from twin.twin_config import TwinConfig
 
@@ -82,6 +83,9 @@ class TwinRun:
                 raise InputError("twin.model.keyframe", f"no keyframe {config.model.keyframe!r}")
             if key >= 0:
                 mujoco.mj_resetDataKeyframe(self.model, self.data, key)
+        self.lander = LanderCheck.for_run(config, self.model)
+        if self.lander is not None:
+            config = self.config = LanderCheck.with_footpads(config, self.lander.footpads)
         self.sim = None
         if raw_dem is not None:
             from dem.simulation import Simulation
@@ -101,6 +105,8 @@ class TwinRun:
         if self.sim is not None:
             self._add_meshes()
         self.coupler = Coupler(self.model, self.data, coupling, self.drive, self.sim)
+        if self.lander is not None:
+            self.lander.settle(self.model, self.data, self.drive)
         self.duration_s = self.plan.end_s if config.duration_s is None else config.duration_s
         for name, volume in config.volumes.items():
             if volume.mesh not in self.coupler.mesh_names:
@@ -177,6 +183,7 @@ class TwinRun:
                                   lambda: (self._checkpoint(series, snapshots), {}))
         wall = time.perf_counter() - wall
         arrays = series.arrays()
+        lander = None if self.lander is None else self.lander.evaluate(self.model, arrays, out_dir)
         if out_dir is not None:
             np.savez_compressed(Path(out_dir) / "timeseries.npz", **arrays)
             if snapshots:
@@ -184,7 +191,8 @@ class TwinRun:
                 np.savez_compressed(Path(out_dir) / "particles.npz", t_s=t, position_m=position,
                                     velocity_mps=velocity, status=status,
                                     radius_m=self.sim.state.radius_m)
-        return self._results(arrays, self.start_position, n_steps, wall)
+        results = self._results(arrays, self.start_position, n_steps, wall)
+        return results if lander is None else {**results, "lander_check": lander}
 
     def _checkpoint(self, series: "_Series", snapshots: list) -> dict[str, np.ndarray]:
         """Everything a resumed run needs, as named arrays."""
