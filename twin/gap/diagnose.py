@@ -1,0 +1,336 @@
+"""Sim-to-real gap diagnosis: where the nominal twin disagrees, which effect explains it, and how
+far the gap shrinks on held-out records.
+
+1. Where: every observable of every training record against the nominal twin (scenario plus the
+   record's conditions), as a deviance term (twin.gap.observables) with a normal-equivalent z.
+   The gap is significant when some term's p-value is below ``ALPHA / n_terms`` (Bonferroni,
+   family-wise α = 0.001); otherwise the verdict is "no significant gap".
+2. Which effect: every library effect is fitted on the training records (deviance minimised over
+   its prior: a grid, then bounded Brent in 1-D or bounded Nelder–Mead in 2-D) and ranked by the
+   Bayesian information criterion ``BIC = D + k ln n`` (D: total deviance, k: parameters,
+   n: data points; the nominal twin has k = 0). The best effect is accepted when its BIC beats
+   the nominal one by more than 10 (very strong evidence, Kass & Raftery 1995) and its residual
+   is no longer significant by the test of 1. If the best effect leaves a significant residual,
+   the two best effects are fitted together; if that fails as well the verdict is
+   "unexplained" with the residual shown. Fitted values carry a one-sigma uncertainty from the
+   curvature of D (``σ² = 2 (∂²D)⁻¹``, D = -2 ln L).
+3. How far it shrinks: the deviance excess (above its noise-only mean) before and after the
+   chosen effect, on held-out records not used in the fit: ``reduction = (E_before - E_after) /
+   E_before`` with the excess ``E = max(D - D_null, 0)`` (1: down to the noise level), total and
+   per observable.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import optimize, stats
+
+from dem.schema import apply_override, load_yaml_file
+from twin.gap import probes
+from twin.gap.effect_library import LIBRARY, Effect, combined
+from twin.gap.observables import Term, scalar_term, spectrum_terms, tracks_term
+from twin.gap.records import Record
+
+ALPHA = 0.001
+BIC_MARGIN = 10.0
+COLLECTION_SEEDS = 4
+GRID_1D = 9
+GRID_2D = (29, 5)
+
+
+def probe_kinds(record: Record) -> set[str]:
+    """The probes a record's measurements need."""
+    kinds = {o.probe for o in record.observables}
+    if record.tracks is not None:
+        kinds.add("tracks")
+    if record.signals is not None:
+        kinds.add("signals")
+    return kinds
+
+
+class Twin:
+    """Predicts records with the nominal twin plus optional overrides (effects)."""
+
+    def __init__(self):
+        self._scenarios: dict[str, dict] = {}
+        self._nominal: dict[str, list[Term]] = {}
+
+    def raw(self, record: Record, overrides: list[str]) -> dict:
+        """The record's scenario with its conditions, then `overrides`, applied."""
+        key = str(record.scenario_path)
+        if key not in self._scenarios:
+            self._scenarios[key] = load_yaml_file(record.scenario_path)
+        raw = copy.deepcopy(self._scenarios[key])
+        for assignment in record.conditions:
+            apply_override(raw, assignment)
+        for assignment in overrides:
+            apply_override(raw, assignment)
+        return raw
+
+    def terms(self, record: Record, effect: Effect | None = None,
+              values: dict | None = None) -> list[Term]:
+        """Deviance terms of `record` against the twin with `effect` at `values` (None: nominal).
+
+        Probes the effect does not touch keep their nominal terms (see effect_library).
+        """
+        if record.name not in self._nominal:
+            self._nominal[record.name] = self._evaluate(record, self.raw(record, []), None)
+        nominal = self._nominal[record.name]
+        if effect is None:
+            return nominal
+        kinds = probe_kinds(record) & effect.touches
+        if not kinds:
+            return nominal
+        raw_base = self.raw(record, [])
+        fresh = self._evaluate(record, self.raw(record, effect.overrides(raw_base, values)), kinds)
+        by_name = {t.name: t for t in fresh}
+        return [by_name.get(t.name, t) for t in nominal]
+
+    def _evaluate(self, record: Record, raw: dict, kinds: set[str] | None) -> list[Term]:
+        out = []
+        for obs in record.observables:
+            if kinds is None or obs.probe in kinds:
+                value, sigma = predict_scalar(raw, obs)
+                out.append(scalar_term(record.name, obs, value, sigma))
+        if record.tracks is not None and (kinds is None or "tracks" in kinds):
+            out.append(tracks_term(record.name, record.tracks,
+                                   probes.replay_tracks(raw, record.tracks)))
+        if record.signals is not None and (kinds is None or "signals" in kinds):
+            twin = probes.arm_signals(raw, record.phases, record.signals.t_s,
+                                      list(record.signals.channels))
+            out.extend(spectrum_terms(record.name, record.signals, record.phases, twin))
+        return out
+
+
+def predict_scalar(raw: dict, obs) -> tuple[float, float]:
+    """Twin value of a scalar observable and its one-sigma twin uncertainty.
+
+    Deterministic probes return their numerical floor (:data:`probes.TWIN_FLOOR`); the seeded
+    collection probe the standard error of its mean over :data:`COLLECTION_SEEDS` seeds.
+    """
+    if obs.probe == "collection_efficiency":
+        from twin.gap.collection import collection_efficiency
+
+        runs = np.array([collection_efficiency(raw, seed=s, **obs.args)
+                         for s in range(COLLECTION_SEEDS)])
+        return float(runs.mean()), float(runs.std(ddof=1) / math.sqrt(len(runs)))
+    fn = getattr(probes, obs.probe)
+    return float(fn(raw, **obs.args)), probes.TWIN_FLOOR[obs.probe]
+
+
+def total(terms: list[Term]) -> tuple[float, float, int]:
+    """(deviance, its noise-only mean, data points) summed over `terms`."""
+    return (sum(t.deviance for t in terms), sum(t.null_mean for t in terms),
+            sum(t.n_points for t in terms))
+
+
+def significant(terms: list[Term]) -> bool:
+    """Whether some term is significant at family-wise ALPHA (Bonferroni)."""
+    if not terms:
+        return False
+    z_crit = stats.norm.isf(ALPHA / len(terms))
+    return max(t.z for t in terms) > z_crit
+
+
+@dataclass
+class Fit:
+    """An effect fitted on the training records."""
+
+    effect: Effect
+    values: dict
+    sigma: dict
+    deviance: float
+    bic: float
+    terms: list[Term] = field(default_factory=list)
+
+    def summary(self, nominal_deviance: float, null_mean: float, nominal_bic: float) -> dict:
+        """JSON-ready summary: values ± sigma, ΔBIC, share of the excess removed."""
+        excess = max(nominal_deviance - null_mean, 1e-12)
+        return {
+            "effect": self.effect.name,
+            "parameters": {p.name: {"value": self.values[p.name], "sigma": self.sigma[p.name],
+                                    "unit": p.unit, "prior": [p.low, p.high]}
+                           for p in self.effect.parameters},
+            "deviance": self.deviance, "bic": self.bic, "delta_bic": self.bic - nominal_bic,
+            "share_removed": (nominal_deviance - self.deviance) / excess,
+            "residual_significant": significant(self.terms),
+            "max_residual_z": max((t.z for t in self.terms), default=0.0),
+        }
+
+
+def _objective(twin: Twin, records: list[Record], effect: Effect):
+    def deviance(u) -> float:
+        values = {p.name: p.from_unit(float(x)) for p, x in zip(effect.parameters, np.atleast_1d(u))}
+        return sum(t.deviance for r in records for t in twin.terms(r, effect, values))
+    return deviance
+
+
+def fit_effect(twin: Twin, records: list[Record], effect: Effect, start=None) -> Fit:
+    """Minimise the training deviance of `effect` over its prior (module docstring)."""
+    f = _objective(twin, records, effect)
+    k = len(effect.parameters)
+    if start is not None:
+        u0 = np.array(start, dtype=float)
+    elif k == 1:
+        grid = np.linspace(0.0, 1.0, GRID_1D)
+        scores = [f(u) for u in grid]
+        i = int(np.argmin(scores))
+        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, GRID_1D - 1)]
+        res = optimize.minimize_scalar(f, bounds=(lo, hi), method="bounded",
+                                       options={"xatol": 2e-3, "maxiter": 14})
+        u0 = np.array([res.x if res.fun < scores[i] else grid[i]])
+    else:
+        axes = [np.linspace(0.0, 1.0, n) for n in GRID_2D[:k]] + \
+            [np.linspace(0.0, 1.0, 3)] * max(0, k - 2)
+        mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, k)
+        scores = [f(u) for u in mesh]
+        u0 = mesh[int(np.argmin(scores))]
+    if k > 1 or start is not None:
+        res = optimize.minimize(f, u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * k,
+                                options={"xatol": 2e-3, "fatol": 0.05, "maxfev": 60 * k})
+        u0 = res.x if res.fun <= f(u0) else u0
+    values = {p.name: p.from_unit(float(x)) for p, x in zip(effect.parameters, u0)}
+    sigma = _curvature_sigma(f, u0, effect)
+    terms = [t for r in records for t in twin.terms(r, effect, values)]
+    dev, _, n = total(terms)
+    return Fit(effect, values, sigma, dev, dev + k * math.log(max(n, 1)), terms)
+
+
+def _curvature_sigma(f, u0: np.ndarray, effect: Effect, h: float = 0.01) -> dict:
+    """One-sigma parameter uncertainty from the Hessian of D in unit space (σ² = 2 H⁻¹)."""
+    k = len(u0)
+    hess = np.zeros((k, k))
+    base = f(u0)
+    shifted = {}
+
+    def at(i, si, j, sj):
+        u = u0.copy()
+        u[i] += si * h
+        u[j] += sj * h
+        key = tuple(np.round(u, 12))
+        if key not in shifted:
+            shifted[key] = f(u)
+        return shifted[key]
+
+    for i in range(k):
+        hess[i, i] = (at(i, 1, i, 0) - 2 * base + at(i, -1, i, 0)) / h**2
+        for j in range(i):
+            hess[i, j] = hess[j, i] = (at(i, 1, j, 1) - at(i, 1, j, -1) - at(i, -1, j, 1) +
+                                       at(i, -1, j, -1)) / (4 * h * h)
+    out = {}
+    try:
+        cov = 2.0 * np.linalg.inv(hess)
+    except np.linalg.LinAlgError:
+        cov = np.full((k, k), np.nan)
+    for i, p in enumerate(effect.parameters):
+        var = cov[i, i]
+        if not np.isfinite(var) or var <= 0:
+            out[p.name] = None
+            continue
+        du = math.sqrt(var)
+        value = p.from_unit(u0[i])
+        slope = (value * math.log(p.high / p.low)) if p.log else (p.high - p.low)
+        out[p.name] = float(abs(slope) * du)
+    return out
+
+
+def gap_table(terms: list[Term]) -> list[dict]:
+    """Terms ranked by significance, JSON-ready."""
+    rows = [{"record": t.record, "observable": t.name, "kind": t.kind, "z": t.z,
+             "p_value": t.p_value, "deviance": t.deviance, "null_mean": t.null_mean,
+             "n_points": t.n_points, **t.summary} for t in terms]
+    return sorted(rows, key=lambda r: -r["z"])
+
+
+def heldout(twin: Twin, records: list[Record], fit: Fit | None) -> dict | None:
+    """Gap before and after the chosen effect on held-out records (module docstring, 3.)."""
+    if not records or fit is None:
+        return None
+    before = [t for r in records for t in twin.terms(r)]
+    after = [t for r in records for t in twin.terms(r, fit.effect, fit.values)]
+    d0, null, _ = total(before)
+    d1, _, _ = total(after)
+    rows = []
+    for b, a in zip(before, after):
+        rows.append({"record": b.record, "observable": b.name, "z_before": b.z, "z_after": a.z,
+                     "excess_before": b.excess, "excess_after": a.excess,
+                     "reduction": (b.excess - a.excess) / b.excess if b.excess > 0 else None})
+    excess0, excess1 = max(d0 - null, 0.0), max(d1 - null, 0.0)
+    return {"deviance_before": d0, "deviance_after": d1, "null_mean": null,
+            "reduction": (excess0 - excess1) / excess0 if excess0 > 0 else None,
+            "significant_before": significant(before), "significant_after": significant(after),
+            "observables": rows}
+
+
+def diagnose(train: list[Record], holdout: list[Record] | None = None,
+             effect_names: list[str] | None = None, twin: Twin | None = None) -> dict:
+    """Run the three steps of the module docstring; returns a JSON-ready result."""
+    twin = twin or Twin()
+    holdout = holdout or []
+    names = effect_names or list(LIBRARY)
+    nominal = [t for r in train for t in twin.terms(r)]
+    d0, null, n = total(nominal)
+    result = {
+        "records": [r.name for r in train], "holdout_records": [r.name for r in holdout],
+        "criterion": "BIC = D + k ln n (D = -2 ln L of the training records); accepted when "
+                     f"ΔBIC < -{BIC_MARGIN:g} and the residual is not significant at "
+                     f"family-wise α = {ALPHA:g}",
+        "seed_scatter": "drop, pair, rolling, track and signal probes hold given particle "
+                        "states and do not depend on the seed: their twin sigma is the "
+                        "numerical floor; the collection probe is run over "
+                        f"{COLLECTION_SEEDS} seeds",
+        "nominal": {"deviance": d0, "null_mean": null, "n_points": n,
+                    "significant": significant(nominal)},
+        "where": gap_table(nominal), "effects": [], "unavailable_effects": [],
+    }
+    if not significant(nominal):
+        result.update(verdict="no significant gap", effect="none", heldout=None,
+                      confidence=_confidence(nominal))
+        return result
+    fits = []
+    for name in names:
+        effect = LIBRARY[name]
+        if not effect.available:
+            result["unavailable_effects"].append(name)
+            continue
+        fits.append(fit_effect(twin, train, effect))
+    fits.sort(key=lambda fit: fit.bic)
+    result["effects"] = [fit.summary(d0, null, d0) for fit in fits]
+    chosen = None
+    if fits and fits[0].bic < d0 - BIC_MARGIN:
+        if not significant(fits[0].terms):
+            chosen = fits[0]
+        elif len(fits) > 1 and fits[1].bic < d0 - BIC_MARGIN:
+            pair = combined(fits[0].effect, fits[1].effect)
+            start = [p.to_unit(v) for f in fits[:2] for p, v in
+                     zip(f.effect.parameters, f.values.values())]
+            both = fit_effect(twin, train, pair, start=start)
+            result["effects"].insert(0, both.summary(d0, null, d0))
+            if both.bic < fits[0].bic - BIC_MARGIN and not significant(both.terms):
+                chosen = both
+    if chosen is None:
+        best = fits[0] if fits else None
+        result.update(verdict="unexplained", effect="unexplained",
+                      residual=gap_table(best.terms) if best else result["where"],
+                      best_partial=best.summary(d0, null, d0) if best else None,
+                      heldout=heldout(twin, holdout, best), confidence=None)
+        return result
+    result.update(verdict=f"explained by {chosen.effect.name}", effect=chosen.effect.name,
+                  fit=chosen.summary(d0, null, d0), residual=gap_table(chosen.terms),
+                  heldout=heldout(twin, holdout, chosen),
+                  confidence=_confidence(nominal, fits, chosen))
+    return result
+
+
+def _confidence(nominal: list[Term], fits: list[Fit] | None = None,
+                chosen: Fit | None = None) -> dict:
+    """How sure the verdict is: the largest nominal z, and the BIC gap to the runner-up."""
+    out = {"max_nominal_z": max((t.z for t in nominal), default=0.0)}
+    if fits and chosen is not None:
+        others = [f.bic for f in fits if f.effect.name != chosen.effect.name]
+        out["bic_margin_to_runner_up"] = (min(others) - chosen.bic) if others else None
+    return out
