@@ -17,6 +17,7 @@ from pathlib import Path
 from dem.errors import BlowUpError, InputError
 from twin import scenario as scenarios
 from twin.checkpoint import Interrupted
+from twin.gap.command import add_gap_parser, run_gap
 from twin.regress import add_regress_parser, run_regress
 from twin.rundir import RunDir
 from twin.sweep import SweepIncomplete
@@ -83,6 +84,7 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print a JSON object")
 
     add_regress_parser(sub)
+    add_gap_parser(sub)
     return parser
 
 
@@ -213,7 +215,7 @@ def cmd_bench(args) -> int:
 
 COMMANDS = {"validate": cmd_validate, "list": cmd_list, "schema": cmd_schema, "run": cmd_run,
             "mistral": cmd_mistral, "sweep": cmd_sweep, "bench": cmd_bench,
-            "regress": run_regress}
+            "regress": run_regress, "gap": run_gap}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,124 @@
+"""Write a diagnosis as report.md, diagnosis.json and gap.png in an output folder."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+
+def _fmt(value, digits: int = 4) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return str(value)
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def _where_rows(rows: list[dict], limit: int = 15) -> list[str]:
+    lines = ["| record | observable | z | record value | twin value | detail |",
+             "|---|---|---:|---:|---:|---|"]
+    for r in rows[:limit]:
+        if r["kind"] == "scalar":
+            rec, twin = _fmt(r["record"]), _fmt(r["twin"])
+            detail = f"σ = {_fmt(r['sigma'], 3)}"
+        elif r["kind"] == "tracks":
+            rec = _fmt(r["speed_ratio_record_median"])
+            twin = _fmt(r["speed_ratio_twin_median"])
+            detail = (f"median speed ratio; W1 = {_fmt(r['speed_ratio_wasserstein'], 3)} ± "
+                      f"{_fmt(r['speed_ratio_wasserstein_bootstrap_sd'], 2)} (bootstrap)")
+        else:
+            rec, twin = _fmt(r["peak_hz_record"]), _fmt(r["peak_hz_twin"])
+            detail = f"peak Hz, Whittle over {r['bins']} bins"
+        lines.append(f"| {r['record']} | {r['observable']} | {_fmt(r['z'], 3)} | {rec} | "
+                     f"{twin} | {detail} |")
+    if len(rows) > limit:
+        lines.append(f"| ... | {len(rows) - limit} more in diagnosis.json | | | | |")
+    return lines
+
+
+def markdown(result: dict) -> str:
+    """The report as markdown."""
+    out = ["# Sim-to-real gap diagnosis", "",
+           f"Training records: {', '.join(result['records'])}  ",
+           f"Held-out records: {', '.join(result['holdout_records']) or 'none'}", "",
+           f"**Verdict: {result['verdict']}.**", "",
+           f"Criterion: {result['criterion']}. {result['seed_scatter']}.", "",
+           "## 1. Where (nominal twin against the records)", "",
+           f"Total deviance {_fmt(result['nominal']['deviance'])} against "
+           f"{_fmt(result['nominal']['null_mean'])} expected from noise alone "
+           f"({result['nominal']['n_points']} data points).", ""]
+    out += _where_rows(result["where"])
+    out += ["", "## 2. Which effect", ""]
+    if result["effect"] == "none":
+        out.append("No significant gap: no effect is fitted.")
+    else:
+        out += ["| effect | parameters (± 1σ) | ΔBIC | share of excess removed | residual |",
+                "|---|---|---:|---:|---|"]
+        for e in result["effects"]:
+            params = ", ".join(f"{k} = {_fmt(v['value'])} ± {_fmt(v['sigma'], 2)} {v['unit']}"
+                               for k, v in e["parameters"].items())
+            residual = "significant" if e["residual_significant"] else "consistent"
+            out.append(f"| {e['effect']} | {params} | {_fmt(e['delta_bic'], 4)} | "
+                       f"{_fmt(e['share_removed'], 3)} | {residual} |")
+        if result["unavailable_effects"]:
+            out.append(f"\nNot available in this twin: {', '.join(result['unavailable_effects'])}.")
+        if result["effect"] == "unexplained":
+            out += ["", "No library effect removes the gap. Residual after the best candidate:",
+                    ""]
+        else:
+            out += ["", f"Residual after {result['effect']}:", ""]
+        out += _where_rows(result.get("residual") or [], limit=8)
+    out += ["", "## 3. How far it shrinks (held-out records)", ""]
+    held = result.get("heldout")
+    if not held:
+        out.append("No held-out records were given (or there is no gap to shrink).")
+    else:
+        out.append(f"Deviance {_fmt(held['deviance_before'])} -> {_fmt(held['deviance_after'])}"
+                   f" (noise-only mean {_fmt(held['null_mean'])}): gap reduction "
+                   f"{_fmt(held['reduction'], 3)}.")
+        out += ["", "| record | observable | z before | z after | reduction |",
+                "|---|---|---:|---:|---:|"]
+        for r in held["observables"]:
+            out.append(f"| {r['record']} | {r['observable']} | {_fmt(r['z_before'], 3)} | "
+                       f"{_fmt(r['z_after'], 3)} | {_fmt(r['reduction'], 3)} |")
+    return "\n".join(out) + "\n"
+
+
+def plot(result: dict, file: Path) -> None:
+    """Bar chart of the nominal z per observable, and after the chosen effect."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = result["where"][:20]
+    after = {(r["record"], r["observable"]): r["z"] for r in result.get("residual") or []}
+    labels = [f"{r['record']}\n{r['observable']}" for r in rows]
+    fig, ax = plt.subplots(figsize=(9, 0.35 * len(rows) + 1.5))
+    y = range(len(rows))
+    ax.barh([v + 0.2 for v in y], [r["z"] for r in rows], height=0.4, label="nominal twin")
+    if after:
+        ax.barh([v - 0.2 for v in y], [after.get((r["record"], r["observable"]), 0.0)
+                                       for r in rows], height=0.4,
+                label=f"with {result['effect']}")
+    ax.set_yticks(list(y), labels, fontsize=6)
+    ax.invert_yaxis()
+    ax.set_xlabel("normal-equivalent z of the discrepancy")
+    ax.set_title(result["verdict"])
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(file, dpi=110)
+    plt.close(fig)
+
+
+def write(result: dict, out: Path) -> Path:
+    """Write report.md, diagnosis.json and gap.png into `out`; returns the markdown path."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "diagnosis.json").write_text(json.dumps(result, indent=1, default=float))
+    md = out / "report.md"
+    md.write_text(markdown(result))
+    plot(result, out / "gap.png")
+    return md
