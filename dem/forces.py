@@ -16,7 +16,7 @@ from numba import njit, prange
 
 from dem.contact import contact_force_scalar
 from dem.materials import (PAIR_CLAMP, PAIR_GAMMA_N, PAIR_GAMMA_T, PAIR_MU_R, PAIR_MU_S,
-                           PAIR_SHEAR, PAIR_YOUNGS)
+                           PAIR_SHEAR, PAIR_VISCO_N, PAIR_YOUNGS)
 
 
 @njit(cache=True, parallel=True)
@@ -33,7 +33,9 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
         radius_m, mass_kg: [n]. material_id: [n] int. active: [n] bool (others get zeros).
         gravity_mps2: float64[3].
         neighbours, count, shear, roll, reverse_start, reverse_slot, pair_out: the half
-            neighbour list, its pair history, reverse index and per-pair reaction scratch.
+            neighbour list of ``dem.neighbours.NeighbourList`` (the kernel walks its compact
+            ``pair_out`` table, the history ``shear``/``roll`` and ``reverse_start``;
+            ``neighbours``, ``count`` and ``reverse_slot`` are its row form, not read here).
         plane_point_m, plane_normal: [P, 3] a point on each plane and its unit normal (the side
             particles live on). plane_material: [P] int. plane_shear, plane_roll: [n, P, 3]
             history of each particle–plane contact; plane_mask: [n] int64, bit p set while the
@@ -47,6 +49,12 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
     """
     n = position_m.shape[0]
     n_planes = plane_point_m.shape[0]
+    start = pair_out.start
+    partner = pair_out.partner
+    reaction = pair_out.reaction
+    near_planes = pair_out.near_planes
+    planes_stale = pair_out.planes_stale[0] != 0
+    skin_m = pair_out.skin_m[0]
     for i in prange(n):
         fx = fy = fz = 0.0
         tx = ty = tz = 0.0
@@ -68,8 +76,8 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
             fx = mi * gravity_mps2[0]
             fy = mi * gravity_mps2[1]
             fz = mi * gravity_mps2[2]
-            for b in range(count[i]):
-                j = neighbours[i, b]
+            for p in range(start[i], start[i + 1]):
+                j = partner[p]
                 dx = xi - position_m[j, 0]
                 dy = yi - position_m[j, 1]
                 dz = zi - position_m[j, 2]
@@ -78,9 +86,9 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 reach = ri + rj
                 if dist2 >= reach * reach or not active[j]:
                     for k in range(3):
-                        shear[i, b, k] = 0.0
-                        roll[i, b, k] = 0.0
-                    pair_out[i, b, 6] = 0.0
+                        shear[p, k] = 0.0
+                        roll[p, k] = 0.0
+                    reaction[p, 6] = 0.0
                     continue
                 dist = math.sqrt(dist2)
                 inv = 1.0 / dist
@@ -103,16 +111,17 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 r_eff = ri * rj * (mi + mj) * inv_sum
                 m_eff = mi * mj * (ri + rj) * inv_sum
                 mat_j = material_id[j]
-                (cfx, cfy, cfz, mx, my, mz, shear[i, b, 0], shear[i, b, 1], shear[i, b, 2],
-                 roll[i, b, 0], roll[i, b, 1], roll[i, b, 2]) = contact_force_scalar(
+                (cfx, cfy, cfz, mx, my, mz, shear[p, 0], shear[p, 1], shear[p, 2],
+                 roll[p, 0], roll[p, 1], roll[p, 2]) = contact_force_scalar(
                     delta, nx, ny, nz, vrx, vry, vrz, wxi - angular_velocity_radps[j, 0],
                     wyi - angular_velocity_radps[j, 1], wzi - angular_velocity_radps[j, 2],
                     r_eff, m_eff, r_eff, pair_params[mat_i, mat_j, PAIR_YOUNGS],
                     pair_params[mat_i, mat_j, PAIR_SHEAR], pair_params[mat_i, mat_j, PAIR_GAMMA_N],
-                    pair_params[mat_i, mat_j, PAIR_GAMMA_T], pair_params[mat_i, mat_j, PAIR_MU_S],
+                    pair_params[mat_i, mat_j, PAIR_GAMMA_T],
+                    pair_params[mat_i, mat_j, PAIR_VISCO_N], pair_params[mat_i, mat_j, PAIR_MU_S],
                     pair_params[mat_i, mat_j, PAIR_MU_R], pair_params[mat_i, mat_j, PAIR_CLAMP],
-                    shear[i, b, 0], shear[i, b, 1], shear[i, b, 2], roll[i, b, 0], roll[i, b, 1],
-                    roll[i, b, 2], dt_s)
+                    shear[p, 0], shear[p, 1], shear[p, 2], roll[p, 0], roll[p, 1], roll[p, 2],
+                    dt_s)
                 fx += cfx
                 fy += cfy
                 fz += cfz
@@ -124,25 +133,37 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 ty += my - arm_i * cy
                 tz += mz - arm_i * cz
                 # reaction on j: -F at the arm a_j along n, and -M_roll
-                pair_out[i, b, 0] = -cfx
-                pair_out[i, b, 1] = -cfy
-                pair_out[i, b, 2] = -cfz
-                pair_out[i, b, 3] = -mx - arm_j * cx
-                pair_out[i, b, 4] = -my - arm_j * cy
-                pair_out[i, b, 5] = -mz - arm_j * cz
+                reaction[p, 0] = -cfx
+                reaction[p, 1] = -cfy
+                reaction[p, 2] = -cfz
+                reaction[p, 3] = -mx - arm_j * cx
+                reaction[p, 4] = -my - arm_j * cy
+                reaction[p, 5] = -mz - arm_j * cz
                 contacts += 1
                 ratio = delta / min(ri, rj)
-                pair_out[i, b, 6] = ratio
+                reaction[p, 6] = ratio
                 if ratio > worst:
                     worst = ratio
-            for p in range(n_planes):
+            if planes_stale:
+                near = np.int64(0)
+                for p in range(n_planes):
+                    gap = ((xi - plane_point_m[p, 0]) * plane_normal[p, 0]
+                           + (yi - plane_point_m[p, 1]) * plane_normal[p, 1]
+                           + (zi - plane_point_m[p, 2]) * plane_normal[p, 2])
+                    if gap < ri + skin_m:
+                        near |= np.int64(1) << p
+                near_planes[i] = near
+            visit = near_planes[i] | plane_mask[i]
+            for p in range(n_planes if visit != 0 else 0):
+                bit = np.int64(1) << p
+                if not visit & bit:
+                    continue  # out of reach since the build and no history: no contact
                 nx = plane_normal[p, 0]
                 ny = plane_normal[p, 1]
                 nz = plane_normal[p, 2]
                 gap = ((xi - plane_point_m[p, 0]) * nx + (yi - plane_point_m[p, 1]) * ny
                        + (zi - plane_point_m[p, 2]) * nz)
                 delta = ri - gap
-                bit = np.int64(1) << p
                 if delta <= 0.0:
                     if plane_mask[i] & bit:
                         for k in range(3):
@@ -162,7 +183,8 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                     delta, nx, ny, nz, vrx, vry, vrz, wxi, wyi, wzi, ri, mi, ri,
                     pair_params[mat_i, mat_p, PAIR_YOUNGS], pair_params[mat_i, mat_p, PAIR_SHEAR],
                     pair_params[mat_i, mat_p, PAIR_GAMMA_N],
-                    pair_params[mat_i, mat_p, PAIR_GAMMA_T], pair_params[mat_i, mat_p, PAIR_MU_S],
+                    pair_params[mat_i, mat_p, PAIR_GAMMA_T],
+                    pair_params[mat_i, mat_p, PAIR_VISCO_N], pair_params[mat_i, mat_p, PAIR_MU_S],
                     pair_params[mat_i, mat_p, PAIR_MU_R], pair_params[mat_i, mat_p, PAIR_CLAMP],
                     plane_shear[i, p, 0], plane_shear[i, p, 1], plane_shear[i, p, 2],
                     plane_roll[i, p, 0], plane_roll[i, p, 1], plane_roll[i, p, 2], dt_s)
@@ -176,8 +198,9 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 if delta > worst * ri:
                     worst = delta / ri
         else:
-            for b in range(count[i]):  # a particle that left: its pairs give no reaction
-                pair_out[i, b, 6] = 0.0
+            near_planes[i] = 0
+            for p in range(start[i], start[i + 1]):  # a particle that left: no reactions
+                reaction[p, 6] = 0.0
         force_N[i, 0] = fx
         force_N[i, 1] = fy
         force_N[i, 2] = fz
@@ -186,7 +209,8 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
         torque_Nm[i, 2] = tz
         contact_count[i] = contacts
         overlap_ratio[i] = worst
-    capacity = neighbours.shape[1]
+    pair_out.planes_stale[0] = 0
+    reverse_pair = pair_out.reverse_pair
     for j in prange(n):
         if not active[j]:
             continue
@@ -199,16 +223,15 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
         contacts = contact_count[j]
         worst = overlap_ratio[j]
         for k in range(reverse_start[j], reverse_start[j + 1]):
-            i = reverse_slot[k] // capacity
-            b = reverse_slot[k] - i * capacity
-            ratio = pair_out[i, b, 6]
+            p = reverse_pair[k]
+            ratio = reaction[p, 6]
             if ratio > 0.0:
-                fx += pair_out[i, b, 0]
-                fy += pair_out[i, b, 1]
-                fz += pair_out[i, b, 2]
-                tx += pair_out[i, b, 3]
-                ty += pair_out[i, b, 4]
-                tz += pair_out[i, b, 5]
+                fx += reaction[p, 0]
+                fy += reaction[p, 1]
+                fz += reaction[p, 2]
+                tx += reaction[p, 3]
+                ty += reaction[p, 4]
+                tz += reaction[p, 5]
                 contacts += 1
                 if ratio > worst:
                     worst = ratio

@@ -1,23 +1,26 @@
 """Half Verlet neighbour lists from linked cells, with per-pair contact history kept across rebuilds.
 
-Each particle i owns row i of ``neighbours[n, capacity]`` (int32 indices j > i, sorted, the first
-``count[i]`` valid) and of the history arrays ``shear[n, capacity, 3]`` and ``roll[n, capacity,
-3]``; each pair is evaluated once, from its lower index. The reverse index (``reverse_start[n+1]``,
-``reverse_slot[P]``: flat slots i * capacity + b of the pairs whose second member is j, in
-increasing i) lets a second pass over j gather the reactions that the first pass wrote per pair
-(``pair_out[n, capacity, 7]``), so that both passes loop over a particle and write only its row
-(race free with ``parallel=True``, and the sums run in a fixed order). A pair is listed when its gap
-is below the skin ``|x_i - x_j| < R_i + R_j + skin``; the list stays valid until some particle has
-moved more than skin/2 since the build (``max_displacement2``). A rebuild remaps the history of
-every pair still listed by a merge of the old and new sorted rows; pairs no longer listed are more
-than a skin apart, so not in contact, and their history is zero anyway. When a row would exceed the
-capacity, ``build`` reports the largest row length instead; the orchestrator reallocates (see
-``NeighbourList``) and builds again.
+A build fills row i of ``neighbours[n, capacity]`` (int32 indices j > i, sorted, the first
+``count[i]`` valid), then compacts the rows into the ``PairTable`` the force kernels walk (CSR:
+the pairs of i are ``start[i]:start[i + 1]``, in row order), so that the per-pair arrays, the
+history ``shear[P, 3]`` and ``roll[P, 3]`` and the reaction scratch, hold no padding and are read
+front to back. Each pair is evaluated once, from its lower index. The reverse index
+(``reverse_start[n+1]`` with ``reverse_pair[P]``, the pairs whose second member is j in increasing
+i; ``reverse_slot[P]`` names the same pairs as slots i * capacity + b of ``neighbours``) lets a
+second pass over j gather the reactions that the first pass wrote per pair, so that both passes
+loop over a particle and write only its row (race free with ``parallel=True``, and the sums run
+in a fixed order). A pair is listed when its gap is below the skin ``|x_i - x_j| < R_i + R_j +
+skin``; the list stays valid until some particle has moved more than skin/2 since the build
+(``max_displacement2``). A rebuild remaps the history of every pair still listed by a merge of
+the old and new sorted rows; pairs no longer listed are more than a skin apart, so not in
+contact, and their history is zero anyway. When a row would exceed the capacity, ``build`` grows
+it and builds again.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -135,63 +138,65 @@ def _fill_rows(position_m, radius_m, active, skin_m, lo, cell_m, dims, cell_star
         count[i] = m
 
 
-@njit(cache=True, parallel=True)
-def _remap_history(old_neighbours, old_count, old_shear, old_roll, neighbours, count, shear,
-                   roll):
-    """Copy the history of pairs present in both the old and the new sorted rows; zero the rest."""
-    for i in prange(neighbours.shape[0]):
-        a = 0
-        na = old_count[i]
+@njit(cache=True)
+def _compact(neighbours, count, start, partner, reverse_start, reverse_slot, reverse_pair):
+    """Fill the CSR rows (``start``, ``partner``) and the reverse index grouped by j, i increasing
+    (``reverse_start``; ``reverse_slot`` = i * capacity + b, ``reverse_pair`` = CSR pair index)."""
+    n, capacity = neighbours.shape
+    start[0] = 0
+    reverse_start[:] = 0
+    for i in range(n):
+        start[i + 1] = start[i] + count[i]
+        for b in range(count[i]):
+            partner[start[i] + b] = neighbours[i, b]
+            reverse_start[neighbours[i, b] + 1] += 1
+    for j in range(n):
+        reverse_start[j + 1] += reverse_start[j]
+    fill = reverse_start[:-1].copy()
+    for i in range(n):
         for b in range(count[i]):
             j = neighbours[i, b]
-            while a < na and old_neighbours[i, a] < j:
+            reverse_slot[fill[j]] = i * capacity + b
+            reverse_pair[fill[j]] = start[i] + b
+            fill[j] += 1
+
+
+@njit(cache=True, parallel=True)
+def _remap_history(old_start, old_partner, old_shear, old_roll, start, partner, shear, roll):
+    """Copy the history of pairs present in both the old and the new sorted rows; zero the rest."""
+    for i in prange(start.shape[0] - 1):
+        a = old_start[i]
+        na = old_start[i + 1]
+        for p in range(start[i], start[i + 1]):
+            j = partner[p]
+            while a < na and old_partner[a] < j:
                 a += 1
-            if a < na and old_neighbours[i, a] == j:
+            if a < na and old_partner[a] == j:
                 for k in range(3):
-                    shear[i, b, k] = old_shear[i, a, k]
-                    roll[i, b, k] = old_roll[i, a, k]
+                    shear[p, k] = old_shear[a, k]
+                    roll[p, k] = old_roll[a, k]
             else:
                 for k in range(3):
-                    shear[i, b, k] = 0.0
-                    roll[i, b, k] = 0.0
+                    shear[p, k] = 0.0
+                    roll[p, k] = 0.0
 
 
 @njit(cache=True)
-def _set_entries(neighbours, count, rows, cols, shear_in, roll_in, shear, roll):
-    """Write history entries (rows[k], cols[k]) into the matching slots; False if one is missing."""
+def _set_entries(start, partner, rows, cols, shear_in, roll_in, shear, roll):
+    """Write history entries (rows[k], cols[k]) into the matching pairs; False if one is missing."""
     for k in range(rows.shape[0]):
         i = rows[k]
         found = False
-        for b in range(count[i]):
-            if neighbours[i, b] == cols[k]:
+        for p in range(start[i], start[i + 1]):
+            if partner[p] == cols[k]:
                 for d in range(3):
-                    shear[i, b, d] = shear_in[k, d]
-                    roll[i, b, d] = roll_in[k, d]
+                    shear[p, d] = shear_in[k, d]
+                    roll[p, d] = roll_in[k, d]
                 found = True
                 break
         if not found:
             return False
     return True
-
-
-@njit(cache=True)
-def _reverse_index(neighbours, count):
-    """CSR of the slots i * capacity + b holding pair (i, j), grouped by j, i increasing."""
-    n, capacity = neighbours.shape
-    start = np.zeros(n + 1, np.int64)
-    for i in range(n):
-        for b in range(count[i]):
-            start[neighbours[i, b] + 1] += 1
-    for j in range(n):
-        start[j + 1] += start[j]
-    fill = start[:-1].copy()
-    slot = np.empty(start[n], np.int64)
-    for i in range(n):
-        for b in range(count[i]):
-            j = neighbours[i, b]
-            slot[fill[j]] = i * capacity + b
-            fill[j] += 1
-    return start, slot
 
 
 @njit(cache=True)
@@ -203,8 +208,43 @@ def _row_max(count):
     return worst
 
 
+class PairTable(NamedTuple):
+    """The compact (CSR) form of the half list that the force kernels walk, with their scratch.
+
+    Attributes:
+        start: [n + 1] int64, the pairs of particle i are ``start[i]:start[i + 1]``.
+        partner: [P] int32, the second member j > i of each pair, increasing along a row.
+        reverse_pair: [P] int32, pair indices grouped by j (bounds ``reverse_start``), i
+            increasing.
+        reaction: [P, 8] float64 scratch: force (N) and torque (N m) of each pair on j, then
+            its overlap ratio (0 when not in contact), then padding (one cache line a pair).
+        near_planes: [n] int64, bit p set when plane p was within reach of particle i at the
+            build (gap below R_i + skin); the kernels visit only these planes (and those with
+            history).
+        planes_stale: [1] int64, 1 until a kernel has filled ``near_planes`` after a build.
+        skin_m: [1] float64, the skin.
+    """
+
+    start: np.ndarray
+    partner: np.ndarray
+    reverse_pair: np.ndarray
+    reaction: np.ndarray
+    near_planes: np.ndarray
+    planes_stale: np.ndarray
+    skin_m: np.ndarray
+
+
 class NeighbourList:
-    """Allocation, rebuild and capacity growth of the full neighbour list with its history.
+    """Allocation, rebuild and capacity growth of the half neighbour list with its history.
+
+    Attributes:
+        neighbours: [n, capacity] int32, row i lists its partners j > i, sorted, ``count[i]`` of
+            them (the rows are built here, then compacted into ``pair_out``).
+        count: [n] int32.  capacity: row length of ``neighbours``.
+        reverse_start, reverse_slot: the reverse index, slots i * capacity + b grouped by j.
+        shear, roll: [P, 3] tangential and rolling history of each listed pair, in the order of
+            ``pair_out.partner`` (row by row).
+        pair_out: the ``PairTable`` the force kernels walk.
 
     Args:
         n: number of particles.
@@ -218,18 +258,17 @@ class NeighbourList:
         self.cell_m = 2.0 * float(max_radius_m) + self.skin_m
         self.max_cells = max(8 * n, 1024)
         self.rebuilds = 0
-        self.reference_m = np.zeros((n, 3))
-        self.count = np.zeros(n, np.int32)
-        self._allocate(n, capacity)
-
-    def _allocate(self, n: int, capacity: int) -> None:
         self.capacity = int(capacity)
+        self.reference_m = np.zeros((n, 3))
         self.neighbours = np.zeros((n, self.capacity), np.int32)
-        self.shear = np.zeros((n, self.capacity, 3))
-        self.roll = np.zeros((n, self.capacity, 3))
-        self.pair_out = np.zeros((n, self.capacity, 7))
+        self.count = np.zeros(n, np.int32)
+        self.shear = np.zeros((0, 3))
+        self.roll = np.zeros((0, 3))
         self.reverse_start = np.zeros(n + 1, np.int64)
         self.reverse_slot = np.zeros(0, np.int64)
+        self.pair_out = PairTable(np.zeros(n + 1, np.int64), np.zeros(0, np.int32),
+                                  np.zeros(0, np.int32), np.zeros((0, 8)), np.zeros(n, np.int64),
+                                  np.ones(1, np.int64), np.array([self.skin_m]))
 
     def needs_rebuild(self, position_m: np.ndarray, active: np.ndarray) -> bool:
         """True once some active particle moved more than skin/2 since the last build."""
@@ -237,40 +276,47 @@ class NeighbourList:
 
     def build(self, position_m, radius_m, active) -> None:
         """Rebuild the rows, growing the capacity until they fit, and carry the history over."""
-        old = (self.neighbours, self.count, self.shear, self.roll)
         n = len(radius_m)
         while True:
             grid = _bin_particles(position_m, active, self.cell_m, self.max_cells)
-            neighbours = np.empty((n, self.capacity), np.int32)
-            count = np.zeros(n, np.int32)
-            _fill_rows(position_m, radius_m, active, self.skin_m, *grid, neighbours, count)
-            longest = _row_max(count)
+            if self.neighbours.shape[1] != self.capacity:
+                self.neighbours = np.empty((n, self.capacity), np.int32)
+            _fill_rows(position_m, radius_m, active, self.skin_m, *grid, self.neighbours,
+                       self.count)
+            longest = _row_max(self.count)
             if longest <= self.capacity:
                 break
             self.capacity = int(math.ceil(longest * CAPACITY_GROWTH))
-        shear = np.empty((n, self.capacity, 3))
-        roll = np.empty((n, self.capacity, 3))
-        _remap_history(*old, neighbours, count, shear, roll)
-        self.neighbours, self.count, self.shear, self.roll = neighbours, count, shear, roll
-        if self.pair_out.shape[1] != self.capacity:
-            self.pair_out = np.zeros((n, self.capacity, 7))
-        self.reverse_start, self.reverse_slot = _reverse_index(neighbours, count)
+        old = self.pair_out
+        pairs = int(self.count.sum())
+        table = PairTable(np.empty(n + 1, np.int64), np.empty(pairs, np.int32),
+                          np.empty(pairs, np.int32),
+                          old.reaction if len(old.reaction) == pairs else np.zeros((pairs, 8)),
+                          old.near_planes, np.ones(1, np.int64), old.skin_m)
+        self.reverse_slot = np.empty(pairs, np.int64)
+        _compact(self.neighbours, self.count, table.start, table.partner, self.reverse_start,
+                 self.reverse_slot, table.reverse_pair)
+        shear = np.empty((pairs, 3))
+        roll = np.empty((pairs, 3))
+        _remap_history(old.start, old.partner, self.shear, self.roll, table.start,
+                       table.partner, shear, roll)
+        self.shear, self.roll, self.pair_out = shear, roll, table
         self.reference_m[:] = position_m
         self.rebuilds += 1
 
     def history_entries(self):
         """Pairs (i < j) with a non-zero history: (rows[K], cols[K], shear[K,3], roll[K,3])."""
-        slot = np.arange(self.capacity)[None, :] < self.count[:, None]
-        nonzero = slot & (np.any(self.shear != 0, axis=2) | np.any(self.roll != 0, axis=2))
-        rows, slots = np.nonzero(nonzero)
-        return (rows.astype(np.int64), self.neighbours[rows, slots].astype(np.int64),
-                self.shear[rows, slots].copy(), self.roll[rows, slots].copy())
+        table = self.pair_out
+        nonzero = np.flatnonzero(np.any(self.shear != 0, axis=1) | np.any(self.roll != 0, axis=1))
+        rows = np.repeat(np.arange(len(self.count)), np.diff(table.start))[nonzero]
+        return (rows.astype(np.int64), table.partner[nonzero].astype(np.int64),
+                self.shear[nonzero].copy(), self.roll[nonzero].copy())
 
     def set_history(self, rows, cols, shear, roll) -> None:
         """Inverse of ``history_entries`` after a build (every entry must be a listed pair)."""
         self.shear[:] = 0.0
         self.roll[:] = 0.0
-        ok = _set_entries(self.neighbours, self.count, np.asarray(rows, np.int64),
+        ok = _set_entries(self.pair_out.start, self.pair_out.partner, np.asarray(rows, np.int64),
                           np.asarray(cols, np.int64), np.asarray(shear, np.float64).reshape(-1, 3),
                           np.asarray(roll, np.float64).reshape(-1, 3), self.shear, self.roll)
         if not ok:
@@ -278,8 +324,6 @@ class NeighbourList:
 
     def pairs(self) -> np.ndarray:
         """Listed pairs (i, j), i < j, shape [P, 2], sorted; for tests and checkpoints."""
-        rows = np.repeat(np.arange(len(self.count)), self.count)
-        cols = np.concatenate([self.neighbours[i, :c] for i, c in enumerate(self.count)]) \
-            if len(self.count) else np.zeros(0, np.int32)
-        keep = rows < cols
-        return np.stack([rows[keep], cols[keep]], axis=1)
+        table = self.pair_out
+        rows = np.repeat(np.arange(len(self.count)), np.diff(table.start))
+        return np.stack([rows, table.partner.astype(np.int64)], axis=1)

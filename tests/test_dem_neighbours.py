@@ -62,8 +62,8 @@ def test_history_survives_rebuild_and_moves_with_the_pair():
     # tag every directed entry with its (i, j)
     for i, j in zip(rows, cols):
         b = list(nl.neighbours[i, : nl.count[i]]).index(j)
-        nl.shear[i, b] = (i, j, 1.0)
-        nl.roll[i, b] = (j, i, 2.0)
+        nl.shear[nl.pair_out.start[i] + b] = (i, j, 1.0)
+        nl.roll[nl.pair_out.start[i] + b] = (j, i, 2.0)
     moved = position.copy()
     moved[:, 0] += np.linspace(0, 0.2e-3, len(radius))  # reorders some rows
     assert nl.needs_rebuild(moved, active)
@@ -73,9 +73,10 @@ def test_history_survives_rebuild_and_moves_with_the_pair():
         for b in range(nl.count[i]):
             j = nl.neighbours[i, b]
             if j in cols[rows == i]:
-                np.testing.assert_array_equal(nl.shear[i, b], (i, j, 1.0))
-                np.testing.assert_array_equal(nl.roll[i, b], (j, i, 2.0))
+                np.testing.assert_array_equal(nl.shear[nl.pair_out.start[i] + b], (i, j, 1.0))
+                np.testing.assert_array_equal(nl.roll[nl.pair_out.start[i] + b], (j, i, 2.0))
                 kept += 1
             else:
-                assert not nl.shear[i, b].any() and not nl.roll[i, b].any()
+                p = nl.pair_out.start[i] + b
+                assert not nl.shear[p].any() and not nl.roll[p].any()
     assert kept > 0.5 * len(rows)  # most pairs survive the shift
