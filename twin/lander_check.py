@@ -1,4 +1,4 @@
-"""Reaction checks of a twin run's lander: MuJoCo footpad contacts against MISTRAL (eq. 2.10–2.15).
+"""Reaction checks of a twin run's lander: MuJoCo footpad contacts vs MISTRAL (eq. 2.10–2.15).
 
 For every recorded step of a twin run whose model has footpads (geoms named ``footpad<n>_geom``,
 as the lander models build them, or the ones the ``twin.lander_check`` block names):

@@ -335,6 +335,25 @@ def summarise(path: str | Path) -> dict[str, dict]:
     return entities
 
 
+def blueprint_views(path: str | Path) -> list[tuple[str, str, str]]:
+    """The views of a recording's saved blueprint: (kind, origin, name), e.g.
+    ``("3D", "/world", "3-D")`` or ``("TimeSeries", "/plots/margins", "margins")``."""
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(path)
+    views = []
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store):
+            batch = chunk.to_record_batch()
+            if "ViewBlueprint:class_identifier" not in batch.schema.names:
+                continue
+            columns = [batch.column(f"ViewBlueprint:{c}").to_pylist()
+                       for c in ("class_identifier", "space_origin", "display_name")]
+            for kind, origin, name in zip(*columns):
+                views.append((kind[0], origin[0], name[0]))
+    return views
+
+
 def _plot_key(name: str) -> str:
     """``wrist_ft_force`` -> ``wrist_ft/force`` (sensor names are ``<site>_<quantity>``)."""
     group, _, quantity = name.rpartition("_")
