@@ -160,3 +160,101 @@ def test_blueprint_opens_the_key_plots_of_a_run():
               "tool.cutter.force_N": [], "volume.cup.mass_kg": [], "sensor.wrist_ft_torque": []}
     # F/T sensors first, joint-position sensors left out of the blueprint
     assert key_plot_groups(arrays) == ("base_ft", "wrist_ft", "tool_wrench", "collected_mass")
+
+
+ROWS = 20  # 4 ms of the coupled lander run at the 0.2 ms MuJoCo step, every step recorded
+
+
+@pytest.fixture(scope="module")
+def lander_recording(tmp_path_factory):
+    """`twin run dual_rasp_lander_reaction_check`, shrunk: 4 ms, 10 ms settling, 240 particles."""
+    from twin import cli
+
+    out = tmp_path_factory.mktemp("lander") / "run"
+    status = cli.main(["run", "dual_rasp_lander_reaction_check", "--out", str(out), "--scale",
+                       "0.1", "--no-progress", "--set", "twin.duration_s=0.004",
+                       "--set", "twin.lander_check.settle_s=0.01",
+                       "--set", "twin.particle_frames=4"])
+    assert status == 0
+    return out
+
+
+def test_lander_run_recording_is_complete(lander_recording):
+    """Issue 2: body tree under MJCF names, meshes, decimated particles with radii and colours,
+    force arrows (tool wrench, footpad reactions), the scalar series, phase text, on sim_time."""
+    from twin.twin_run import build_model
+    from twin.scenario import load_raw, validate
+
+    entities = summarise(lander_recording / "recording.rrd")
+    model = build_model(validate(load_raw("dual_rasp_lander_reaction_check")).blocks["twin"].model)
+    for path in body_paths(model)[1:]:  # lander, arm and tool bodies
+        assert entities[path]["frames"] == ROWS, path
+    assert "world/lander_link/arm_base_link" in body_paths(model)
+    for mesh in ("world/lander_link/deck_visual",
+                 "world/lander_link/arm_base_link/shoulder_link/boom_link/rasp_mount_link/"
+                 "rasp_head_link/cutter_left_link/cutter_left_visual"):
+        assert entities[mesh]["static"] and "Mesh3D:vertex_positions" in entities[mesh]["components"]
+    particles = entities["world/particles"]
+    assert particles["frames"] == 4  # particle_frames = 4 snapshots
+    assert {"Points3D:radii", "Points3D:colors"} <= set(particles["components"])
+    arrows = ["tool_cutter_left", "tool_cup", "sampling_force", "footpad1_geom",
+              "footpad1_geom_mistral", "footpad3_geom"]
+    plots = ["rasp_ft/force", "arm_base_ft/torque", "tool_wrench/cutter_left/force_N",
+             "tool_wrench/sampling_force_N", "footpad_loads/footpad2_geom",
+             "footpad_loads/footpad2_geom_mistral", "margins/footpad1_geom/slide_N",
+             "margins/footpad1_geom/lift_N", "margins/footpad1_geom/slide_mistral_N",
+             "margins/utilisation", "particles_per_region/status_in_flight",
+             "collected_mass/cup"]
+    for entity in [f"world/forces/{a}" for a in arrows] + [f"plots/{p}" for p in plots]:
+        assert entities[entity]["frames"] == ROWS, entity
+    assert entities["phase"]["frames"] == 1  # spin+approach throughout the first 4 ms
+    # everything that changes is on the sim_time timeline (frames counts its distinct values)
+    assert all(e["frames"] > 0 for e in entities.values() if not e["static"])
+
+
+def test_lander_run_blueprint_opens_3d_view_and_key_plots(lander_recording):
+    from twin.recording import blueprint_views
+
+    views = blueprint_views(lander_recording / "recording.rrd")
+    assert ("3D", "world", "3-D") in views
+    plots = {origin for kind, origin, _ in views if kind == "TimeSeries"}
+    assert {"plots/rasp_ft", "plots/arm_base_ft", "plots/footpad_loads", "plots/margins",
+            "plots/particles_per_region", "plots/collected_mass", "plots/tool_wrench"} <= plots
+    assert ("TextLog", "phase", "phase") in views
+
+
+def arrow_lengths(path) -> dict[str, float]:
+    """Longest arrow drawn at each ``world/forces/<name>`` entity of a recording, m."""
+    from rerun.chunk import RrdReader
+
+    lengths = {}
+    for chunk in RrdReader(path).stream():
+        entity = str(chunk.entity_path).lstrip("/")
+        if entity.startswith("world/forces/") and not chunk.is_static:
+            vectors = chunk.to_record_batch().column("Arrows3D:vectors").to_pylist()
+            longest = max(np.linalg.norm(np.array(v), axis=1).max() for v in vectors)
+            name = entity[len("world/forces/"):]
+            lengths[name] = max(lengths.get(name, 0.0), longest)
+    return lengths
+
+
+def test_footpad_arrows_share_one_scale(lander_recording):
+    lengths = arrow_lengths(lander_recording / "recording.rrd")
+    # the largest footpad reaction (MuJoCo or MISTRAL) is drawn 0.5 m long (float32: 1e-6)
+    reactions = [v for k, v in lengths.items() if k.startswith("footpad")]
+    assert len(reactions) == 6 and max(reactions) == pytest.approx(0.5, rel=1e-6)
+
+
+def test_tool_arrows_are_scaled_apart_from_reactions(tmp_path):
+    from twin.recording import ARROW_LENGTH_M, record_timeseries
+
+    model = mujoco.MjModel.from_xml_string(MJCF)
+    t = np.arange(4) * 0.01
+    arrays = {"time_s": t, "joint_qpos": np.zeros((4, 2)),
+              "tool.cutter.force_N": np.outer(t, [0.0, 0.3, 0.4]),   # millinewtons, peak 15 mN
+              "footpad.deck.force_N": np.tile([0.0, 0.0, 50.0], (4, 1))}
+    with Recorder(tmp_path / "r.rrd", model) as rec:
+        record_timeseries(rec, arrays, tool_bodies={"cutter": "tool_link"})
+    lengths = arrow_lengths(tmp_path / "r.rrd")
+    assert lengths["tool_cutter"] == pytest.approx(ARROW_LENGTH_M["tool"], rel=1e-6)
+    assert lengths["deck"] == pytest.approx(ARROW_LENGTH_M["reactions"], rel=1e-6)
