@@ -193,7 +193,8 @@ def test_lander_run_recording_is_complete(lander_recording):
     for mesh in ("world/lander_link/deck_visual",
                  "world/lander_link/arm_base_link/shoulder_link/boom_link/rasp_mount_link/"
                  "rasp_head_link/cutter_left_link/cutter_left_visual"):
-        assert entities[mesh]["static"] and "Mesh3D:vertex_positions" in entities[mesh]["components"]
+        assert entities[mesh]["static"]
+        assert "Mesh3D:vertex_positions" in entities[mesh]["components"]
     particles = entities["world/particles"]
     assert particles["frames"] == 4  # particle_frames = 4 snapshots
     assert {"Points3D:radii", "Points3D:colors"} <= set(particles["components"])
