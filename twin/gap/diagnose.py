@@ -3,8 +3,9 @@ far the gap shrinks on held-out records.
 
 1. Where: every observable of every training record against the nominal twin (scenario plus the
    record's conditions), as a deviance term (twin.gap.observables) with a normal-equivalent z.
-   The gap is significant when some term's p-value is below ``ALPHA / n_terms`` (Bonferroni,
-   family-wise α = 0.001); otherwise the verdict is "no significant gap".
+   The gap is significant when the largest term's p-value is below ``ALPHA / (2 n_terms)``
+   (Bonferroni) or the summed deviance's p-value below ``ALPHA / 2`` (family-wise α = 0.001);
+   otherwise the verdict is "no significant gap".
 2. Which effect: every library effect is fitted on the training records (deviance minimised over
    its prior: a grid, then bounded Brent in 1-D or bounded Nelder–Mead in 2-D) and ranked by the
    Bayesian information criterion ``BIC = D + k ln n`` (D: total deviance, k: parameters,
@@ -112,10 +113,10 @@ def predict_scalar(raw: dict, obs) -> tuple[float, float]:
     Deterministic probes return their numerical floor (:data:`probes.TWIN_FLOOR`); the seeded
     collection probe the standard error of its mean over :data:`COLLECTION_SEEDS` seeds.
     """
-    if obs.probe == "collection_efficiency":
-        from twin.gap.collection import collection_efficiency
+    if obs.probe == "collection_ratio":
+        from twin.gap.collection import collection_ratio
 
-        runs = np.array([collection_efficiency(raw, seed=s, **obs.args)
+        runs = np.array([collection_ratio(raw, seed=s, **obs.args)
                          for s in range(COLLECTION_SEEDS)])
         return float(runs.mean()), float(runs.std(ddof=1) / math.sqrt(len(runs)))
     fn = getattr(probes, obs.probe)
@@ -128,12 +129,22 @@ def total(terms: list[Term]) -> tuple[float, float, int]:
             sum(t.n_points for t in terms))
 
 
+def total_p_value(terms: list[Term]) -> float:
+    """p of the summed deviance: χ² with the summed degrees of freedom when every term is a χ²,
+    else the normal approximation with the summed null means and variances."""
+    dev, null, n = total(terms)
+    if all(t.kind != "spectrum" for t in terms):
+        return float(stats.chi2.sf(dev, n))
+    return float(stats.norm.sf((dev - null) / math.sqrt(sum(t.null_var for t in terms))))
+
+
 def significant(terms: list[Term]) -> bool:
-    """Whether some term is significant at family-wise ALPHA (Bonferroni)."""
+    """Whether the gap is significant at family-wise ALPHA: the largest single term (Bonferroni
+    over the terms) or the summed deviance, each tested at ALPHA / 2."""
     if not terms:
         return False
-    z_crit = stats.norm.isf(ALPHA / len(terms))
-    return max(t.z for t in terms) > z_crit
+    z_crit = stats.norm.isf(0.5 * ALPHA / len(terms))
+    return max(t.z for t in terms) > z_crit or total_p_value(terms) < 0.5 * ALPHA
 
 
 @dataclass
@@ -284,6 +295,7 @@ def diagnose(train: list[Record], holdout: list[Record] | None = None,
                         "numerical floor; the collection probe is run over "
                         f"{COLLECTION_SEEDS} seeds",
         "nominal": {"deviance": d0, "null_mean": null, "n_points": n,
+                    "total_p_value": total_p_value(nominal),
                     "significant": significant(nominal)},
         "where": gap_table(nominal), "effects": [], "unavailable_effects": [],
     }

@@ -33,7 +33,7 @@ from typing import Callable
 from dem import effects as dem_effects
 
 DEM_PROBES = frozenset({"drop_restitution", "pair_restitution", "rolling_distance", "tracks",
-                        "collection_efficiency"})
+                        "collection_ratio"})
 
 
 @dataclass(frozen=True)

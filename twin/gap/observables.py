@@ -72,7 +72,7 @@ def scalar_term(record: str, obs, twin_value: float, twin_sigma: float) -> Term:
     sigma = math.hypot(obs.sigma, twin_sigma)
     r = (twin_value - obs.value) / sigma
     return Term(record, obs.name, "scalar", r * r, 1.0, 2.0, 1,
-                {"record": obs.value, "twin": twin_value, "sigma": sigma, "standardised": r,
+                {"record_value": obs.value, "twin_value": twin_value, "sigma": sigma, "standardised": r,
                  "probe": obs.probe, **obs.args})
 
 

@@ -22,7 +22,7 @@ exercises:
 * signals: the tool-site acceleration of the twin's arm-disturbance model (eq. 4.31, §4.4.1) on
   the record's phase windows; zero when ``twin.effects.disturbances`` is off (a rigid arm). The
   prescribed base motion (constant-rate joint arcs, ~1e-4 m/s²) is left out.
-* ``collection_efficiency``: see :mod:`twin.gap.collection`.
+* ``collection_ratio``: see :mod:`twin.gap.collection`.
 
 All probes but the collection probe hold one or two particles with a given state: they do not
 depend on the seed (the diagnosis checks this and uses the numerical floor of
@@ -45,7 +45,7 @@ TWIN_FLOOR = {
     "drop_restitution": 0.002,   # COR realised by the exact mode vs input: within 1 % of ~0.6
     "pair_restitution": 0.002,
     "rolling_distance": 1e-6,    # m; the step is 6e-5 s at 0.1 m/s
-    "collection_efficiency": 0.0,  # seeded: the seed-to-seed scatter is measured
+    "collection_ratio": 0.0,  # seeded: the seed-to-seed scatter is measured
 }
 """One-sigma numerical floor of each deterministic probe (same unit as the observable)."""
 

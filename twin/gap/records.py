@@ -23,7 +23,9 @@ PROBES = {
     "drop_restitution": (("drop_height_m",), {}),
     "pair_restitution": (("speed_mps",), {}),
     "rolling_distance": (("speed_mps", "duration_s"), {}),
-    "collection_efficiency": (("diameter_m",), {"density_kgm3": 2650.0}),
+    "collection_ratio": (("diameter_m", "reference_diameter_m"),
+                         {"density_kgm3": 2650.0, "reference_density_kgm3": 2650.0,
+                          "distance_m": 0.05, "tip_speed_mps": 6.8}),
 }
 """Scalar observables a record may hold, by the twin probe that predicts them (twin.gap.probes)."""
 

@@ -22,7 +22,7 @@ def _where_rows(rows: list[dict], limit: int = 15) -> list[str]:
              "|---|---|---:|---:|---:|---|"]
     for r in rows[:limit]:
         if r["kind"] == "scalar":
-            rec, twin = _fmt(r["record"]), _fmt(r["twin"])
+            rec, twin = _fmt(r["record_value"]), _fmt(r["twin_value"])
             detail = f"σ = {_fmt(r['sigma'], 3)}"
         elif r["kind"] == "tracks":
             rec = _fmt(r["speed_ratio_record_median"])
