@@ -180,3 +180,28 @@ def test_mujoco_static_footpad_reactions_match_mistral(legs):
     assert check.vertical_error_rel.max() < 1e-4
     assert np.abs(check.reaction_error_N).max() < 1e-4 * float(result.weight_N[2] * -1)
     assert not check.violated.any() and (check.utilisation < 0.51).all()
+
+
+def test_moving_pads_and_cg_equal_the_check_of_each_step(design):
+    """Pads (T, n, 3) and C_G (T, 3) that move (a lander that shifts, an arm that swings) give,
+    row by row, the check with that row's fixed pads and C_G."""
+    _, result = design
+    steps = 4
+    shift = np.linspace(0.0, 0.3, steps)
+    pads = result.pads_m[None] + shift[:, None, None] * np.array([1.0, 0.5, 0.0])
+    cg = np.column_stack([shift, -shift, np.ones(steps)])
+    tool = np.tile(0.5 * result.sampling_force_N, (steps, 1))
+    args = (result.weight_N,)
+    moving = check_footpad_contacts(np.zeros((steps, 3, 3)), tool, [2.0, 0.0, 0.0], pads, *args,
+                                    cg, 0.5, 1.0, 1.0)
+    for t in range(steps):
+        fixed = check_footpad_contacts(np.zeros((1, 3, 3)), tool[t:t + 1], [2.0, 0.0, 0.0],
+                                       pads[t], *args, cg[t], 0.5, 1.0, 1.0)
+        # same arithmetic on the same numbers, up to the einsum summation order
+        np.testing.assert_allclose(moving.predicted_reactions_N[t], fixed.predicted_reactions_N[0],
+                                   rtol=1e-12, atol=1e-12)
+        assert moving.fs_max_N[t] == pytest.approx(fixed.fs_max_N[0], rel=1e-12)
+    # the design direction binds by slide of footpad 1 or 2 (eq. 2.13; docs/mistral.md)
+    assert (moving.fs_max_limit == 1).all() and set(moving.fs_max_footpad) <= {0, 1}
+    # zero measured force: every pad unloaded, counted as lifted (R_z <= L_z = 0), not slid
+    assert moving.violated.all() and (moving.slide_margin_N == 0).all()
