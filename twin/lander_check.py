@@ -377,8 +377,12 @@ def plot(check: ContactCheck, footpads: list[str], png_path: str | Path,
     for a, b in _intervals(t, bad):
         for axis in axes[:3]:
             axis.axvspan(a, b, color="red", alpha=0.15, lw=0)
-    axes[3].plot(t, np.minimum(check.utilisation, 10.0))
+    utilisation = np.minimum(check.utilisation, 10.0)
+    positive = utilisation > 0
+    axes[3].plot(t, np.where(positive, utilisation, np.nan))
     axes[3].axhline(1.0, color="r", lw=0.8)
+    if positive.any():  # millinewton tools against newton limits: a log axis shows both
+        axes[3].set_yscale("log")
     axes[3].set_ylabel("|F_tool| / F_s,max (MISTRAL)")
     axes[3].set_xlabel("simulated time [s]")
     if start_s > 0:
