@@ -5,7 +5,9 @@ position_m[T,N,3], velocity_mps[T,N,3], status[T,N], radius_m[N]), ``timeseries.
 ``record_every`` MuJoCo steps: joint states, sensor readings by name, tool wrenches per mesh,
 footpad contact forces, particle counts per status and per DEM region, mass in each carried
 volume) and the results dict returned to the CLI (collected mass and efficiency, mass lost per
-phase, peak tool forces, wall time).
+phase, peak tool forces, wall time). A model with footpads also gets the MISTRAL reaction check
+of ``twin.lander_check`` (margins and predictions in ``timeseries.npz``, ``lander_check`` in the
+results, ``lander_check.png``).
 
 Collection efficiency = collected mass / mobilised mass, where a particle is mobilised once it is
 more than one diameter away from where it started (the excavated sample).
