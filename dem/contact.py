@@ -30,7 +30,7 @@ import math
 from numba import njit
 
 from dem.materials import (PAIR_CLAMP, PAIR_GAMMA_N, PAIR_GAMMA_T, PAIR_MU_R, PAIR_MU_S,
-                           PAIR_SHEAR, PAIR_YOUNGS)
+                           PAIR_SHEAR, PAIR_VISCO_N, PAIR_YOUNGS)
 
 
 @njit(cache=True)
@@ -75,9 +75,9 @@ def contact_force(delta_n, normal, v_rel, w_rel, r_eff, m_eff, r_roll, params, s
     wx, wy, wz = w_rel
     out = contact_force_scalar(
         delta_n, nx, ny, nz, vx, vy, vz, wx, wy, wz, r_eff, m_eff, r_roll, params[PAIR_YOUNGS],
-        params[PAIR_SHEAR], params[PAIR_GAMMA_N], params[PAIR_GAMMA_T], params[PAIR_MU_S],
-        params[PAIR_MU_R], params[PAIR_CLAMP], shear[0], shear[1], shear[2], roll[0], roll[1],
-        roll[2], dt)
+        params[PAIR_SHEAR], params[PAIR_GAMMA_N], params[PAIR_GAMMA_T], params[PAIR_VISCO_N],
+        params[PAIR_MU_S], params[PAIR_MU_R], params[PAIR_CLAMP], shear[0], shear[1], shear[2],
+        roll[0], roll[1], roll[2], dt)
     shear[0], shear[1], shear[2] = out[6], out[7], out[8]
     roll[0], roll[1], roll[2] = out[9], out[10], out[11]
     return out[0], out[1], out[2], out[3], out[4], out[5]
@@ -85,8 +85,8 @@ def contact_force(delta_n, normal, v_rel, w_rel, r_eff, m_eff, r_roll, params, s
 
 @njit(cache=True)
 def contact_force_scalar(delta_n, nx, ny, nz, vx, vy, vz, wx, wy, wz, r_eff, m_eff, r_roll,
-                         e_eff, g_eff, gamma_n_coef, gamma_t_coef, mu_s, mu_r, clamp,
-                         s0, s1, s2, q0, q1, q2, dt):
+                         e_eff, g_eff, gamma_n_coef, gamma_t_coef, visco_coef, mu_s, mu_r,
+                         clamp, s0, s1, s2, q0, q1, q2, dt):
     """``contact_force`` on scalars, for hot loops (no array views): the pair row is passed as
     its ``PAIR_*`` entries and the histories by value.
 
@@ -102,9 +102,10 @@ def contact_force_scalar(delta_n, nx, ny, nz, vx, vy, vz, wx, wy, wz, r_eff, m_e
     gamma_t = gamma_t_coef * root  # 2√(5/6) β √(8 G* √(R*δ) m*)
 
     vn = vx * nx + vy * ny + vz * nz
-    fn = kn * delta_n - gamma_n * vn
-    if fn < 0.0 and clamp != 0.0:
-        fn = 0.0
+    if clamp == 0.0:  # tsuji: eq. 4.7 as LIGGGHTS, the damping may pull
+        fn = kn * delta_n - gamma_n * vn
+    else:
+        fn = _exact_normal_force(delta_n, vn, kn, gamma_n, visco_coef * sqrt_rd, m_eff, dt)
     fn_abs = abs(fn)
 
     vtx = vx - vn * nx
@@ -154,3 +155,44 @@ def contact_force_scalar(delta_n, nx, ny, nz, vx, vy, vz, wx, wy, wz, r_eff, m_e
         q2 = 0.0
 
     return (fn * nx + ftx, fn * ny + fty, fn * nz + ftz, mx, my, mz, s0, s1, s2, q0, q1, q2)
+
+
+@njit(cache=True)
+def _exact_normal_force(delta_n, vn, kn, gamma_hertz, gamma_visco, m_eff, dt):
+    """Normal force of the exact mode (and of ``velocity_dependent_restitution``), >= 0.
+
+    The damping force ``-(γ_H + γ_V) v_n`` (γ_H ∝ δ^(1/4): eq. 4.7; γ_V ∝ δ^(1/2):
+    viscoelastic) is the time derivative of a function of δ, so its impulse over the step
+    window [t - dt/2, t + dt/2] (the time velocity Verlet applies this force for) is
+    exact for an overlap linear in time at rate -v_n: ``γ δ^p (hi^(p+1) - lo^(p+1)) /
+    ((p+1) δ^p (-v_n dt))`` with ``lo, hi`` = δ at the window's ends, and ``lo = 0`` at the first
+    step of a contact (the window starts at first touch).  The half-step velocity v_n lags by
+    dt/2, which makes the damping act as on an inertia m* (1 - ε), ε = γ dt/(2 m*), raising the
+    damping ratio by 1/√(1 - ε) ≈ 1 + ε/2; γ is divided by ``1 + γ dt/(4 m*)`` to compensate.
+    At rest (v_n = 0) the force is the plain Hertz one.  See :mod:`dem.materials` for why and
+    how well.
+    """
+    gamma = gamma_hertz + gamma_visco
+    if dt <= 0.0:
+        force = kn * delta_n - gamma * vn
+        return force if force > 0.0 else 0.0
+    step = vn * dt  # overlap change over one step is -step
+    if abs(step) > 1e-8 * delta_n:
+        lo = delta_n + 0.5 * step
+        if delta_n + step <= 0.0:
+            lo = 0.0
+        hi = delta_n - 0.5 * step
+        lo = lo if lo > 0.0 else 0.0
+        hi = hi if hi > 0.0 else 0.0
+        root_lo = math.sqrt(lo)
+        root_hi = math.sqrt(hi)
+        root = math.sqrt(delta_n)
+        gamma = 0.0
+        if gamma_hertz != 0.0:
+            quad = math.sqrt(root)
+            gamma = gamma_hertz * 0.8 * (hi * math.sqrt(root_hi) - lo * math.sqrt(root_lo)) / (
+                -step * quad)
+        if gamma_visco != 0.0:
+            gamma += gamma_visco * (2.0 / 3.0) * (hi * root_hi - lo * root_lo) / (-step * root)
+    force = kn * delta_n - gamma / (1.0 + 0.25 * gamma * dt / m_eff) * vn
+    return force if force > 0.0 else 0.0

@@ -25,6 +25,18 @@ Hertzian contact radius ``a = √(R* δ)``. The sum is minimal (most tensile) at
 the work of adhesion (2γ for two like surfaces of surface energy γ), in J/m². Unlike full JKR
 there is no neck beyond δ = 0 (the attraction ends when the overlap does), so separation needs
 no hysteresis bookkeeping.
+
+Velocity-dependent restitution (``velocity_dependent_restitution``, all pairs): the viscoelastic
+normal force of Brilliantov et al. (1996), ``F_n = K (δ^(3/2) + 3/2 A √δ δ')`` with K = 4/3 E*
+√R* and the dissipative constant A (s), clamped at F_n >= 0 (the spheres part before δ returns
+to zero: the "delayed recovery" of Schwager & Pöschel 2008). It replaces the normal damping of
+the pair restitution (``dem.materials.use_viscoelastic_damping``); the COR then falls with the
+impact speed v: with ``c = 3/2 A (K/m*)^(2/5) v^(1/5)``,
+``e = 1 - C1 c + C2 c² + O(c^(5/2))``, ``C1 = Γ(3/5) √π / (2^(1/5) 5^(2/5) Γ(21/10)) = 1.15345``,
+``C2 = 3/5 C1²`` (Ramírez, Pöschel, Brilliantov & Schwager 1999); the c^(5/2) term, ≈ +0.27,
+is the delayed recovery's (Schwager & Pöschel 2008, and the integration of
+:func:`dem.materials.damped_hertz_restitution`). :func:`viscoelastic_restitution` gives the
+exact COR of the model at any c.
 """
 
 from __future__ import annotations
@@ -35,7 +47,9 @@ from typing import Literal
 
 import numpy as np
 from numba import njit, prange
+from scipy.special import gamma
 
+from dem import materials
 from dem.schema import block, spec
 
 GAS_CONSTANT_JmolK = 8.314462618
@@ -242,11 +256,62 @@ class CohesionConfig:
 
 
 @block
+class VelocityDependentRestitutionConfig:
+    """Viscoelastic normal damping for all pairs, COR falling with impact speed (module docs)."""
+
+    enabled: bool = spec("replace the pair-restitution normal damping", default=False)
+    dissipative_constant_s: float = spec(
+        "dissipative constant A of F_n = K (δ^1.5 + 1.5 A √δ dδ/dt) (fit prior: 1e-8..3e-5 s)",
+        unit="s", default=0.0, ge=0, le=1.0e-3)
+
+
+@block
 class EffectsConfig:
     """The ``effects:`` block: extra force terms, all off by default."""
 
     gas_drag: GasDragConfig = spec("gas drag and buoyancy", default=GasDragConfig())
     cohesion: CohesionConfig = spec("JKR cohesion", default=CohesionConfig())
+    velocity_dependent_restitution: VelocityDependentRestitutionConfig = spec(
+        "viscoelastic damping (Brilliantov et al. 1996) instead of the pair restitution",
+        default=VelocityDependentRestitutionConfig())
+
+
+VISCOELASTIC_C1 = gamma(0.6) * math.sqrt(math.pi) / (2.0**0.2 * 5.0**0.4 * gamma(2.1))
+"""First coefficient of the viscoelastic COR series, 1.15345 (Ramírez et al. 1999)."""
+
+
+def viscoelastic_damping_number(impact_speed_mps: float, dissipative_constant_s: float,
+                                youngs_eff_Pa: float, radius_eff_m: float,
+                                mass_eff_kg: float) -> float:
+    """``c = 3/2 A (K/m*)^(2/5) v^(1/5)``, K = 4/3 E* √R*: the one number the COR depends on."""
+    stiffness = 4.0 / 3.0 * youngs_eff_Pa * math.sqrt(radius_eff_m)
+    return (1.5 * dissipative_constant_s * (stiffness / mass_eff_kg) ** 0.4
+            * impact_speed_mps**0.2)
+
+
+def viscoelastic_restitution(impact_speed_mps: float, dissipative_constant_s: float,
+                             youngs_eff_Pa: float, radius_eff_m: float,
+                             mass_eff_kg: float) -> float:
+    """Exact normal COR of the viscoelastic impact (numerical, any damping), see module docs.
+
+    Args:
+        impact_speed_mps: normal approach speed v, m/s.
+        dissipative_constant_s: A, s.
+        youngs_eff_Pa, radius_eff_m, mass_eff_kg: E* (Pa), R* (m), m* (kg) of the pair (a wall:
+            R* = R, m* = m).
+    """
+    number = viscoelastic_damping_number(impact_speed_mps, dissipative_constant_s,
+                                         youngs_eff_Pa, radius_eff_m, mass_eff_kg)
+    return materials.damped_hertz_restitution(number, 0.5)
+
+
+def viscoelastic_restitution_series(impact_speed_mps: float, dissipative_constant_s: float,
+                                    youngs_eff_Pa: float, radius_eff_m: float,
+                                    mass_eff_kg: float) -> float:
+    """``1 - C1 c + 3/5 C1² c²`` (same arguments): within 0.27 c^(5/2) of the exact COR."""
+    number = viscoelastic_damping_number(impact_speed_mps, dissipative_constant_s,
+                                         youngs_eff_Pa, radius_eff_m, mass_eff_kg)
+    return 1.0 - VISCOELASTIC_C1 * number + 0.6 * (VISCOELASTIC_C1 * number) ** 2
 
 
 class GasDrag:
@@ -306,7 +371,14 @@ class Cohesion:
 
 
 def attach(sim, config: EffectsConfig) -> list:
-    """Add the enabled terms of `config` to `sim`; returns them (empty when all are off)."""
+    """Add the enabled terms of `config` to `sim`; returns them (empty when all are off).
+
+    ``velocity_dependent_restitution`` is no force term: it rewrites the normal damping of
+    ``sim.tables`` (before the first force evaluation) and the compiled step path stays.
+    """
+    vdr = config.velocity_dependent_restitution
+    if vdr.enabled:
+        materials.use_viscoelastic_damping(sim.tables, vdr.dissipative_constant_s)
     terms = []
     if config.gas_drag.enabled:
         terms.append(GasDrag(config.gas_drag))

@@ -19,14 +19,43 @@ indices) whose last axis is addressed with the ``PAIR_*`` column constants below
     and time by δ₀/v turns ``m δ'' = -K δ^(3/2) - √5 β √(K m) δ^(1/4) δ'`` (K = 4/3 E* √R*) into
     ``x'' = -x^(3/2) - √5 β x^(1/4) x'`` with no other parameter.  That ODE is integrated once
     on a grid of β (``solve_ivp``, rtol 1e-10) and e(β) is inverted by monotone interpolation.
+
+    That makes the *continuous* impact exact; velocity Verlet at 20–40 steps per contact then
+    realised 1.6 % (wall) and 2.5 % (sphere pair) less at e = 0.1, with an error of first order
+    in dt/t_c from two sources that ``dem.contact`` removes in this mode (its
+    ``_exact_normal_force``), rather than recalibrating β per time step (the error depends on
+    the impact speed through t_c, and on where the first step lands in the contact):
+
+    1. *Onset*: the damping ∝ δ^(1/4) δ' rises steeply from first touch, so sampling it at the
+       step points misses or doubles a part of the onset impulse that depends on where the
+       first step lands (±4 % at 40 steps, e = 0.1).  The damping force is the time derivative
+       of ``4/5 γ_n δ^(5/4)/δ^(1/4)``, so the force applied over a step window is its exact
+       average over that window, the first window starting at first touch.
+    2. *Lag*: velocity Verlet evaluates the damping at the half-step velocity, dt/2 late; to
+       first order the contact then behaves as if its inertia were m* (1 - ε), ε = γ_n dt/(2
+       m*), i.e. with a damping ratio larger by 1/√(1 - ε) ≈ 1 + ε/2 (-5 % in e at 40 steps,
+       e = 0.1).  γ_n is divided by ``1 + γ_n dt/(4 m*)``.  A contact at rest (v_n = 0) feels
+       the plain Hertz force (the JKR equilibrium of tests/test_dem_effects.py is unchanged).
+
+    Measured (tests/test_dem_contact.py): within 0.45 % of e for e in [0.1, 0.95], sphere–wall
+    and sphere–sphere, at 13–70 steps per contact (the auto 0.2 and 0.4 x Rayleigh steps of the
+    150 mm drop), and from 0.1 to 10 m/s.  The remaining error is of second order but depends on
+    the onset phase: a prototype of the scheme over all phases gives, at e = 0.1, -0.8..+1.4 %
+    at 20 steps per contact, -2.7..+8 % at 10; at e >= 0.5 within 0.5 % from 14 steps on.  Keep
+    at least 20 steps per contact where single low-e impacts matter (the LIGGGHTS drop at
+    dt = 5e-6 s has 7: e = 0.6424 is realised +0.5 %, e = 0.1 +10 %).  The phase average (what a
+    granular flow samples) is within 0.2 % from 20 steps on.
 * ``PAIR_MU_S``: static (Coulomb) friction μs (eq. 4.11).
 * ``PAIR_MU_R``: rolling friction μr (eq. 4.16).
 * ``PAIR_GAMMA_N``, ``PAIR_GAMMA_T``: ``2 √(5/6) β √(2 E*)`` and ``2 √(5/6) β √(8 G*)``, so that
   ``γ_n = PAIR_GAMMA_N √(√(R* δ) m*)`` (eq. 4.7, 4.8) and ``γ_t = PAIR_GAMMA_T √(√(R* δ) m*)``
   (eq. 4.13 with S_t = 8 G* √(R* δ_n), the overlap of LIGGGHTS; eq. 4.14's δ_t is a misprint).
-* ``PAIR_CLAMP``: 1.0 where the total normal force is clamped at zero (no tensile force; ``exact``
-  mode), 0.0 where the damping may pull (``tsuji`` mode, as LIGGGHTS with its default
-  ``limitForce off``).  Without the clamp the eq. 4.9 β is in fact the exact continuous-time
+* ``PAIR_VISCO_N``: ``2 E* A`` of the viscoelastic damping of ``dem.effects``'s
+  ``velocity_dependent_restitution`` (A: dissipative constant, s), ``γ = PAIR_VISCO_N √(R* δ)``;
+  0 unless that effect is on (:func:`use_viscoelastic_damping`).
+* ``PAIR_CLAMP``: 1.0 in ``exact`` mode: the total normal force is clamped at zero (no tensile
+  force) and its damping is discretised as above; 0.0 in ``tsuji`` mode: the damping may pull
+  and is sampled at the step (as LIGGGHTS with its default ``limitForce off``).  Without the clamp the eq. 4.9 β is in fact the exact continuous-time
   solution of the damped-Hertz impact (checked numerically: e realised to 1e-9); LIGGGHTS's drift
   (0.634 for 0.6424 at dt = 5e-6 s) is time discretisation.  With the physically required clamp
   eq. 4.9 over-predicts e (0.668 for 0.6424), which the ``exact`` calibration removes.
@@ -53,7 +82,8 @@ PAIR_MU_R = 4
 PAIR_CLAMP = 5
 PAIR_GAMMA_N = 6
 PAIR_GAMMA_T = 7
-N_PAIR_PARAMS = 8
+PAIR_VISCO_N = 8
+N_PAIR_PARAMS = 9
 
 RESTITUTION_MODES = ("exact", "tsuji")
 
@@ -157,6 +187,7 @@ def build_tables(
     damping = 2.0 * math.sqrt(5.0 / 6.0) * beta
     params[:, :, PAIR_GAMMA_N] = damping * np.sqrt(2.0 * params[:, :, PAIR_YOUNGS])
     params[:, :, PAIR_GAMMA_T] = damping * np.sqrt(8.0 * params[:, :, PAIR_SHEAR])
+    params[:, :, PAIR_VISCO_N] = 0.0
     return ContactTables(names, youngs, poisson, density, restitution, mu_s, mu_r,
                          restitution_mode, params)
 
@@ -182,29 +213,50 @@ def damping_beta(restitution: np.ndarray | float, mode: str = "exact") -> np.nda
 
 
 def hertz_restitution(beta: float) -> float:
-    """Realised restitution of the non-dimensional damped-Hertz impact with damping ratio `beta`.
+    """Realised restitution of the non-dimensional damped-Hertz impact with damping ratio `beta`
+    (eq. 4.7 form: ``damped_hertz_restitution(√5 β, 1/4)``)."""
+    return damped_hertz_restitution(math.sqrt(5.0) * beta, 0.25)
 
-    Integrates ``x'' = -max(0, x^(3/2) + √5 β x^(1/4) x')`` from x = 0, x' = 1 until the particle
-    leaves (x = 0) or the clamped force vanishes (after which x' is constant); returns -x'.
+
+def damped_hertz_restitution(damping: float, exponent: float) -> float:
+    """Realised restitution of ``x'' = -max(0, x^(3/2) + damping x^exponent x')``.
+
+    Integrates from x = 0, x' = 1 until the particle leaves (x = 0) or the clamped force
+    vanishes (after which x' is constant); returns -x'.  Length and time are scaled by
+    ``L = (m* v²/K)^(2/5)`` and ``L/v`` (K = 4/3 E* √R*), so the eq. 4.7 damping has
+    ``damping = √5 β``, exponent 1/4, and the viscoelastic one of ``dem.effects``
+    ``damping = 3/2 A (K/m*)^(2/5) v^(1/5)``, exponent 1/2.
     """
-    c = math.sqrt(5.0) * beta
 
     def rhs(_t, y):
         x = max(y[0], 0.0)
-        force = x**1.5 + c * x**0.25 * y[1]
+        force = x**1.5 + damping * x**exponent * y[1]
         return (y[1], -max(force, 0.0))
 
     def separated(_t, y):
         return y[0]
 
-    def unloaded(_t, y):
-        return 1.0 if y[1] > 0.0 else max(y[0], 0.0) ** 1.25 + c * y[1]
+    def unloaded(_t, y):  # the force over x^exponent, which crosses zero where the force does
+        return 1.0 if y[1] > 0.0 else max(y[0], 0.0) ** (1.5 - exponent) + damping * y[1]
 
     separated.terminal = unloaded.terminal = True
     separated.direction = unloaded.direction = -1
     sol = solve_ivp(rhs, (0.0, 50.0), (0.0, 1.0), method="DOP853", rtol=1e-10, atol=1e-13,
                     events=(separated, unloaded))
     return -float(sol.y[1, -1])
+
+
+def use_viscoelastic_damping(tables: ContactTables, dissipative_constant_s: float) -> None:
+    """Replace the normal damping of every pair by the viscoelastic one (in place).
+
+    ``F_n = K (δ^(3/2) + 3/2 A √δ δ')`` (Brilliantov et al. 1996), K = 4/3 E* √R*, clamped at
+    zero and discretised as the exact mode (module docstring); the tangential damping keeps the
+    β of the pair's restitution (eq. 4.13).
+    """
+    params = tables.pair_params
+    params[:, :, PAIR_GAMMA_N] = np.where(np.isnan(params[:, :, PAIR_GAMMA_N]), np.nan, 0.0)
+    params[:, :, PAIR_VISCO_N] = 2.0 * params[:, :, PAIR_YOUNGS] * dissipative_constant_s
+    params[:, :, PAIR_CLAMP] = 1.0
 
 
 @functools.lru_cache(maxsize=1)

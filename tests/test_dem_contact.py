@@ -90,41 +90,66 @@ def test_elastic_impact_matches_hertz(wall):
     assert got_force == pytest.approx(force_max, rel=0.02)
 
 
-@pytest.mark.parametrize("e", [0.1, 0.5, 0.9])
-@pytest.mark.parametrize("wall", [True, False], ids=["sphere-plane", "sphere-sphere"])
-def test_exact_mode_realises_restitution(e, wall):
-    v = 1.0
-    # Velocity Verlet adds an O(dt/t_c) error that grows at low e (module materials): at the
-    # auto step (0.2 x Rayleigh, ~40 steps per contact here) it is 0.3 % at e = 0.5, but about
-    # -1.6 % (wall) to -2.5 % (sphere pair) at e = 0.1, which needs 0.02 x Rayleigh to stay
-    # inside the issue's 1 %.
-    rayleigh = materials.rayleigh_time_step(R, YSZ["density_kgm3"], YSZ["youngs_modulus_Pa"],
-                                            YSZ["poisson_ratio"])
-    dt = (0.02 if e < 0.3 else 0.2) * rayleigh
+DROP_SPEED_MPS = math.sqrt(2 * 9.81 * 0.150)  # 150 mm drop of table 4.29 / drop_ysz_150mm
+
+
+def impact_restitution(e, wall, dt, v=DROP_SPEED_MPS, mode="exact"):
+    """Realised normal COR of one sphere-wall or sphere-sphere impact (no gravity)."""
     if wall:
-        sim = Simulation.from_dict(block([ball((0, 0, R + 1e-7), (0, 0, -v))], e=e, dt=dt))
-        sim.step(int(600 * rayleigh / dt))
-        realised = sim.state.velocity_mps[0, 2] / v
+        sim = Simulation.from_dict(block([ball((0, 0, R + 1e-7), (0, 0, -v))], e=e, dt=dt,
+                                         mode=mode))
     else:
         sim = Simulation.from_dict(block([ball((0, 0, 0), (v / 2, 0, 0)),
                                           ball((2 * R + 1e-7, 0, 0), (-v / 2, 0, 0))], e=e, dt=dt,
-                                         walls=()))
-        sim.step(3000)
-        realised = np.diff(sim.state.velocity_mps[:, 0])[0] / v
-    assert sim.state.contact_count.sum() == 0  # the impact is over
-    assert realised == pytest.approx(e, rel=0.01)
+                                         mode=mode, walls=()))
+    touched = False
+    for _ in range(1_000_000):
+        sim.step(1)
+        touching = sim.state.contact_count.sum() > 0
+        touched |= touching
+        if touched and not touching:
+            break
+    assert touched and not touching  # the impact is over
+    if wall:
+        return sim.state.velocity_mps[0, 2] / v
+    return np.diff(sim.state.velocity_mps[:, 0])[0] / v
+
+
+@pytest.mark.parametrize("dt_factor", [None, 0.4], ids=["auto", "explicit-0.4-rayleigh"])
+@pytest.mark.parametrize("e", [0.1, 0.5, 0.9, 0.95])
+@pytest.mark.parametrize("wall", [True, False], ids=["sphere-plane", "sphere-sphere"])
+def test_exact_mode_realises_restitution(e, wall, dt_factor):
+    # Issue 3's bar is 1 % over e in [0.1, 0.95]: a laboratory drop test (table 4.29, eq. 4.29's
+    # E_r = 0.01) measures e to about that, so a solver error below it does not show in the
+    # comparison. The impact is the 150 mm drop of drop_ysz_150mm (1.7 m/s, 1 mm YSZ on Al), at
+    # the auto step (0.2 x Rayleigh: 26-47 steps per contact) and at an explicit 0.4 x Rayleigh
+    # (the coarsest auto allows: 13-35 steps). Measured: within 0.45 % everywhere (worst:
+    # sphere-sphere e = 0.1 at auto, -0.40 %; e = 0.9 at 0.4 x, -0.22 %). Before the
+    # discrete-consistent damping of dem.contact this was -1.6 % (wall) and -2.5 % (pair) at
+    # e = 0.1 and auto dt.
+    dt = None
+    if dt_factor is not None:
+        dt = dt_factor * materials.rayleigh_time_step(R, YSZ["density_kgm3"],
+                                                      YSZ["youngs_modulus_Pa"],
+                                                      YSZ["poisson_ratio"])
+    assert impact_restitution(e, wall, dt) == pytest.approx(e, rel=0.01)
+
+
+@pytest.mark.parametrize("e", [0.1, 0.5, 0.9])
+def test_exact_mode_restitution_independent_of_impact_speed(e):
+    # The damped-Hertz COR depends on beta alone (dem.materials), so from 0.1 to 10 m/s (the
+    # contact time changes by 10^0.4 = 2.5x, 26-65 steps at auto dt) the input e must hold.
+    # Measured worst: +0.36 % (e = 0.1, 10 m/s, 26 steps per contact).
+    for v in (0.1, 10.0):
+        assert impact_restitution(e, True, None, v=v) == pytest.approx(e, rel=0.01)
 
 
 def test_tsuji_mode_drifts_where_exact_does_not():
     """Same coarse step: tsuji (eq. 4.9 + tensile damping, as LIGGGHTS) drifts from e = 0.1."""
-    realised = {}
-    for mode in ("exact", "tsuji"):
-        sim = Simulation.from_dict(block([ball((0, 0, R + 1e-7), (0, 0, -1.0))], e=0.1, dt=None,
-                                         mode=mode))
-        sim.step(3000)
-        realised[mode] = sim.state.velocity_mps[0, 2]
-    # measured at 0.2 x Rayleigh: exact -1.6 %, tsuji -3 %; the drift ordering is the claim.
-    assert abs(realised["tsuji"] / 0.1 - 1) > abs(realised["exact"] / 0.1 - 1)
+    realised = {mode: impact_restitution(0.1, True, None, v=1.0, mode=mode)
+                for mode in ("exact", "tsuji")}
+    # measured at 0.2 x Rayleigh: exact +0.12 %, tsuji -3 %; the drift ordering is the claim.
+    assert abs(realised["tsuji"] / 0.1 - 1) > 10 * abs(realised["exact"] / 0.1 - 1)
 
 
 def oblique(psi, e=0.5, mu=0.3, vn=0.5):

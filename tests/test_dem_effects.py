@@ -238,3 +238,109 @@ def test_relaxation_time_separates_dust_from_the_table_4_35_grains():
     fx, _, _ = effects.drag_force(np.array([u, 0.0, 0.0]), 5e-6, rho, mu, lam)
     mass = 2650 * 4 / 3 * math.pi * (5e-6) ** 3
     assert mass * u / fx == pytest.approx(tau, rel=1e-4)
+
+
+# ------------------------------------------------------------ velocity-dependent restitution
+
+VDR_R = 0.5e-3
+VDR_GRAIN = {"youngs_modulus_Pa": 1.0e8, "poisson_ratio": 0.35, "density_kgm3": 3000.0}
+VDR_WALL = {"youngs_modulus_Pa": 6.89e10, "poisson_ratio": 0.33, "density_kgm3": 2700.0}
+
+
+def _vdr_impact(speed_mps, dissipative_constant_s, wall):
+    """Realised normal COR of one impact (table 4.16 grain, Al wall) with VDR on."""
+    from dem.simulation import Simulation
+
+    def grain(x, v):
+        return {"material": "grain", "radius_m": VDR_R, "position_m": x, "velocity_mps": v}
+
+    pair = {"restitution": 0.5, "static_friction": 0.5, "rolling_friction": 0.005}
+    if wall:
+        particles = [grain([0, 0, VDR_R + 1e-7], [0, 0, -speed_mps])]
+    else:
+        particles = [grain([0, 0, 0], [speed_mps / 2, 0, 0]),
+                     grain([2 * VDR_R + 1e-7, 0, 0], [-speed_mps / 2, 0, 0])]
+    sim = Simulation.from_dict({
+        # 1e-6 s: 24 steps per contact at 10 m/s (the auto 3e-6 s gives 8, where a single
+        # impact's COR depends on where the steps fall by about 1 %, dem.materials)
+        "gravity_mps2": [0, 0, 0], "dt_s": 1.0e-6,
+        "materials": {"grain": VDR_GRAIN, "al": VDR_WALL},
+        "pairs": [{"materials": ["grain", "grain"], **pair}, {"materials": ["grain", "al"], **pair}],
+        "particles": {"explicit": particles},
+        "walls": [{"type": "plane", "point_m": [0, 0, 0], "normal": [0, 0, 1], "material": "al"}]
+        if wall else [],
+        "effects": {"velocity_dependent_restitution": {
+            "enabled": True, "dissipative_constant_s": dissipative_constant_s}},
+    })
+    assert not sim.terms  # no force term: the compiled step path is kept
+    touched = touching = False
+    for _ in range(1_000_000):
+        sim.step(1)
+        touching = sim.state.contact_count.sum() > 0
+        touched |= touching
+        if touched and not touching:
+            break
+    assert touched and not touching
+    if wall:
+        return sim.state.velocity_mps[0, 2] / speed_mps
+    return np.diff(sim.state.velocity_mps[:, 0])[0] / speed_mps
+
+
+def _vdr_effective(wall):
+    """E*, R*, m* of the grain on the wall or on another grain."""
+    def compliance(m):
+        return (1 - m["poisson_ratio"] ** 2) / m["youngs_modulus_Pa"]
+
+    mass = VDR_GRAIN["density_kgm3"] * 4 / 3 * math.pi * VDR_R**3
+    if wall:
+        return 1 / (compliance(VDR_GRAIN) + compliance(VDR_WALL)), VDR_R, mass
+    return 1 / (2 * compliance(VDR_GRAIN)), VDR_R / 2, mass / 2
+
+
+def test_vdr_is_off_by_default_and_checks_input():
+    config = load(effects.EffectsConfig, {}, "dem.effects")
+    assert not config.velocity_dependent_restitution.enabled
+    assert config.velocity_dependent_restitution.dissipative_constant_s == 0.0
+    with pytest.raises(InputError, match="velocity_dependent_restitution.dissipative_constant_s"):
+        load(effects.EffectsConfig, {"velocity_dependent_restitution": {
+            "enabled": True, "dissipative_constant_s": -1e-6}}, "dem.effects")
+
+
+def test_viscoelastic_series_matches_the_exact_model_at_weak_damping():
+    # The model's COR depends on c alone; the two-term closed form (Ramírez et al. 1999) differs
+    # from the exact integration by the delayed-recovery term h5 c^(5/2), h5 ≈ 0.27 (Schwager &
+    # Pöschel 2008): measured (exact - series)/c^(5/2) = 0.254 at c = 1e-3 and 0.21 at 1e-2.
+    for c in (1e-3, 1e-2):
+        exact = effects.materials.damped_hertz_restitution(c, 0.5)
+        series = 1 - effects.VISCOELASTIC_C1 * c + 0.6 * (effects.VISCOELASTIC_C1 * c) ** 2
+        assert 0.15 * c**2.5 < exact - series < 0.3 * c**2.5
+    assert effects.VISCOELASTIC_C1 == pytest.approx(1.15344, abs=1e-5)
+
+
+@pytest.mark.parametrize("wall", [True, False], ids=["sphere-plane", "sphere-sphere"])
+def test_vdr_restitution_falls_with_impact_speed_as_the_series(wall):
+    # A is set so that c = 0.1 at 10 m/s; from 0.1 to 10 m/s c runs 0.04..0.1 and e 0.955..0.893.
+    # Series truncation: 0.27 c^(5/2) <= 8.5e-4 (0.1 % of e); the solver's discretisation
+    # (exact-mode damping of dem.contact, >= 24 steps per contact) measured within 0.05 % of the
+    # exact model and 0.07 % of the series.
+    # Hence 0.2 %, 10x tighter than the 2 % fall of e over the decade it must resolve.
+    e_eff, r_eff, m_eff = _vdr_effective(wall)
+    a_s = 0.1 / effects.viscoelastic_damping_number(10.0, 1.0, e_eff, r_eff, m_eff)
+    realised = []
+    for v in (0.1, 1.0, 10.0):
+        cor = _vdr_impact(v, a_s, wall)
+        assert cor == pytest.approx(
+            effects.viscoelastic_restitution_series(v, a_s, e_eff, r_eff, m_eff), rel=2e-3)
+        realised.append(cor)
+    assert realised[0] > realised[1] > realised[2]
+
+
+def test_vdr_strong_damping_matches_the_exact_model():
+    # c = 0.5 at 10 m/s (e = 0.595), where the series is off by 4 %: the solver against the
+    # exact integration of the same model (dem.materials.damped_hertz_restitution), measured
+    # +0.24 %; 1 % is the exact-mode bar of issue 3.
+    e_eff, r_eff, m_eff = _vdr_effective(True)
+    a_s = 0.5 / effects.viscoelastic_damping_number(10.0, 1.0, e_eff, r_eff, m_eff)
+    exact = effects.viscoelastic_restitution(10.0, a_s, e_eff, r_eff, m_eff)
+    assert exact == pytest.approx(0.595, abs=0.002)
+    assert _vdr_impact(10.0, a_s, True) == pytest.approx(exact, rel=0.01)
