@@ -169,7 +169,8 @@ class LanderCheck:
         """Footpad points, centre of gravity and tool-frame origins of every recorded row, from
         forward kinematics of ``joint_qpos``: ``pads_m`` (T, n, 3), ``cg_m`` (T, 3) (without the
         bodies beyond a sensor site), ``tool_origin_m`` (T, k, 3), and that site's
-        ``site_point_m`` (T, 3) and ``site_rotation`` (T, 3, 3)."""
+        ``site_point_m`` (T, 3) and ``site_rotation`` (T, 3, 3). A row's qpos is the state at the
+        end of the step whose contact forces it holds (one step of motion apart: micrometres)."""
         qpos = arrays["joint_qpos"]
         data = mujoco.MjData(model)
         pads = np.zeros((len(qpos), len(self.geom_ids), 3))
