@@ -1,6 +1,6 @@
 """Larger blind selftest of the sim-to-real diagnosis: prints the README figures.
 
-Usage: nice -n 10 python benchmarks/bench_gap_selftest.py [--trials 35] [--seed 1]
+Usage: nice -n 10 python benchmarks/bench_gap_selftest.py [--trials 32] [--seed 1]
 """
 
 import argparse
@@ -12,7 +12,7 @@ from twin.gap.selftest import selftest
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--trials", type=int, default=35)
+    parser.add_argument("--trials", type=int, default=32)
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
     start = time.perf_counter()

@@ -201,8 +201,13 @@ def fit_effect(twin: Twin, records: list[Record], effect: Effect, start=None) ->
         scores = [f(u) for u in mesh]
         u0 = mesh[int(np.argmin(scores))]
     if k > 1 or start is not None:
+        # From a grid point or the single-effect optima: a simplex of one grid step (or 0.02).
+        step = 0.02 if start is not None else 1.0 / (GRID_2D[0] - 1)
+        simplex = np.vstack([u0] + [u0 + step * np.eye(k)[i] * (1 if u0[i] < 0.5 else -1)
+                                    for i in range(k)])
         res = optimize.minimize(f, u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * k,
-                                options={"xatol": 2e-3, "fatol": 0.05, "maxfev": 60 * k})
+                                options={"xatol": 2e-3, "fatol": 0.05, "maxfev": 30 * k,
+                                         "initial_simplex": simplex})
         u0 = res.x if res.fun <= f(u0) else u0
     values = {p.name: p.from_unit(float(x)) for p, x in zip(effect.parameters, u0)}
     sigma = _curvature_sigma(f, u0, effect)
@@ -329,7 +334,8 @@ def diagnose(train: list[Record], holdout: list[Record] | None = None,
         result.update(verdict="unexplained", effect="unexplained",
                       residual=gap_table(best.terms) if best else result["where"],
                       best_partial=best.summary(d0, null, d0) if best else None,
-                      heldout=heldout(twin, holdout, best), confidence=None)
+                      heldout=heldout(twin, holdout, best) if best and best.bic < d0 else None,
+                      confidence=None)
         return result
     result.update(verdict=f"explained by {chosen.effect.name}", effect=chosen.effect.name,
                   fit=chosen.summary(d0, null, d0), residual=gap_table(chosen.terms),

@@ -6,8 +6,9 @@
   from the same cubic least-squares fit of the record's and of the twin's positions; its
   variance from the fit's covariance ``σ_pos² cᵀ(XᵀX)⁻¹c`` (c: derivative of the cubic basis at
   t_end minus at t_0); χ² with 3 N_tracks degrees of freedom. For the "where" report the
-  distributions of the speed ratio |v_end|/|v_0| are compared with the 1-Wasserstein distance and
-  a bootstrap over tracks.
+  distributions of the speed ratio |v_end|/|v_0| and of the final elevation and azimuth angles
+  (the dispersion angles of §4.3.1.2) are compared with the 1-Wasserstein distance and a
+  bootstrap over tracks.
 * Signals: per phase window and channel, the Hann-windowed periodogram P_k of the record
   against the twin's ``S_k = |FFT(w a_twin)|²_k + σ_n² Σw²`` (noise floor), Whittle deviance
   ``2 Σ (P/S - ln(P/S) - 1)`` over every other bin of the band (adjacent Hann bins correlate).
@@ -107,7 +108,7 @@ def wasserstein_bootstrap(a: np.ndarray, b: np.ndarray, rng, n_boot: int = 200):
 def tracks_term(record: str, tracks, twin_positions: list[np.ndarray]) -> Term:
     """χ² of the velocity changes along the tracks, with speed-ratio distributions."""
     chi2 = 0.0
-    ratio_rec, ratio_twin, residual = [], [], []
+    ratio_rec, ratio_twin, residual, elev_rec, elev_twin = [], [], [], [], []
     for t, p_rec, p_twin in zip(tracks.t_s, tracks.position_m, twin_positions):
         v0r, v1r, dvr, factor = velocity_change(t, p_rec)
         v0t, v1t, dvt, _ = velocity_change(t, p_twin)
@@ -116,16 +117,32 @@ def tracks_term(record: str, tracks, twin_positions: list[np.ndarray]) -> Term:
         residual.append(dvr - dvt)
         ratio_rec.append(np.linalg.norm(v1r) / np.linalg.norm(v0r))
         ratio_twin.append(np.linalg.norm(v1t) / np.linalg.norm(v0t))
+        elev_rec.append(_elevation_azimuth_deg(v1r))
+        elev_twin.append(_elevation_azimuth_deg(v1t))
     n = 3 * len(tracks.t_s)
     ratio_rec, ratio_twin = np.array(ratio_rec), np.array(ratio_twin)
     w, w_sd = wasserstein_bootstrap(ratio_rec, ratio_twin, np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    angles = {}
+    for k, name in enumerate(("elevation", "azimuth")):
+        a = np.array([e[k] for e in elev_rec])
+        b = np.array([e[k] for e in elev_twin])
+        angles[f"{name}_end_wasserstein_deg"], angles[f"{name}_end_bootstrap_sd_deg"] = \
+            wasserstein_bootstrap(a, b, rng)
     residual = np.array(residual)
     return Term(record, "tracks.velocity_change", "tracks", chi2, float(n), 2.0 * n, n,
                 {"tracks": len(tracks.t_s),
                  "mean_residual_dv_mps": residual.mean(axis=0).tolist(),
                  "speed_ratio_record_median": float(np.median(ratio_rec)),
                  "speed_ratio_twin_median": float(np.median(ratio_twin)),
-                 "speed_ratio_wasserstein": w, "speed_ratio_wasserstein_bootstrap_sd": w_sd})
+                 "speed_ratio_wasserstein": w, "speed_ratio_wasserstein_bootstrap_sd": w_sd,
+                 **angles})
+
+
+def _elevation_azimuth_deg(v: np.ndarray) -> tuple[float, float]:
+    """Elevation above the horizontal and azimuth about z of a velocity, degrees (§4.3.1.2)."""
+    horizontal = math.hypot(v[0], v[1])
+    return math.degrees(math.atan2(v[2], horizontal)), math.degrees(math.atan2(v[1], v[0]))
 
 
 def _windowed_power(x: np.ndarray) -> tuple[np.ndarray, float]:

@@ -28,7 +28,11 @@ def _where_rows(rows: list[dict], limit: int = 15) -> list[str]:
             rec = _fmt(r["speed_ratio_record_median"])
             twin = _fmt(r["speed_ratio_twin_median"])
             detail = (f"median speed ratio; W1 = {_fmt(r['speed_ratio_wasserstein'], 3)} ± "
-                      f"{_fmt(r['speed_ratio_wasserstein_bootstrap_sd'], 2)} (bootstrap)")
+                      f"{_fmt(r['speed_ratio_wasserstein_bootstrap_sd'], 2)} (bootstrap); final "
+                      f"elevation W1 = {_fmt(r['elevation_end_wasserstein_deg'], 3)} ± "
+                      f"{_fmt(r['elevation_end_bootstrap_sd_deg'], 2)} deg, azimuth "
+                      f"{_fmt(r['azimuth_end_wasserstein_deg'], 3)} ± "
+                      f"{_fmt(r['azimuth_end_bootstrap_sd_deg'], 2)} deg")
         else:
             rec, twin = _fmt(r["peak_hz_record"]), _fmt(r["peak_hz_twin"])
             detail = f"peak Hz, Whittle over {r['bins']} bins"

@@ -3,7 +3,8 @@
 Each trial draws a hidden truth in turn from: no effect, each library effect at a parameter
 drawn from its prior (log-uniform where the prior is), and an effect outside the library (a
 constant horizontal force of 0.3-1 m/s² per unit mass on flying grains, written as a tilted
-gravity in the DEM: drag cannot produce it, it acts across the velocity). The twin runs with
+gravity in the DEM: drag cannot produce it, it acts across the velocity), and two effects at
+once (gas drag and cohesion). The twin runs with
 that truth to write a campaign of record folders, measurement noise is added, and the diagnosis
 runs blind with the nominal twin on the training records, then on the held-out ones.
 
@@ -34,7 +35,7 @@ import yaml
 from dem.schema import apply_override, load_yaml_file
 from twin.gap import probes
 from twin.gap.diagnose import Twin, diagnose
-from twin.gap.effect_library import LIBRARY, PRIMARY
+from twin.gap.effect_library import LIBRARY, PRIMARY, combined
 from twin.gap.records import load_record
 from twin.scenario import resolve_path
 
@@ -45,6 +46,7 @@ ARM_PHASES = {"deploy": [0.0, 1.7], "scooping": [1.7, 8.5], "ascend": [8.5, 12.5
               "move_to_lander": [12.5, 16.5], "deposit": [16.5, 24.5]}
 """Phase windows of scoop_sample_chain_1g's motions (angle / rate, one after the other), s."""
 OUTSIDE = "outside_library"
+TWO = "gas_drag+cohesion"
 COR_SIGMA = 0.005
 ROLL_SIGMA_M = 1e-5
 TRACK_SIGMA_M = 1e-5
@@ -84,7 +86,7 @@ def draw_truth(kind: str, rng) -> tuple[dict, list[str]]:
     if kind == OUTSIDE:
         accel = float(rng.uniform(0.3, 1.0) * rng.choice([-1.0, 1.0]))
         return {"lateral_acceleration_mps2": accel}, [f"dem.gravity_mps2=[0.0, {accel!r}, -9.81]"]
-    effect = LIBRARY[kind]
+    effect = _effect(kind)
     values = {}
     for p in effect.parameters:
         while True:
@@ -95,12 +97,21 @@ def draw_truth(kind: str, rng) -> tuple[dict, list[str]]:
     return values, None
 
 
+def _effect(kind: str):
+    """The library effect, or two combined (``a+b``), that a hidden truth names."""
+    names = kind.split("+")
+    effect = LIBRARY[names[0]]
+    for name in names[1:]:
+        effect = combined(effect, LIBRARY[name])
+    return effect
+
+
 def _truth_raw(scenario, conditions: dict, kind: str, values: dict, overrides) -> dict:
     raw = load_yaml_file(resolve_path(scenario))
     for key, value in conditions.items():
         apply_override(raw, f"{key}={yaml.safe_dump(value, default_flow_style=True).strip()}")
     if overrides is None:
-        overrides = LIBRARY[kind].overrides(raw, values)
+        overrides = _effect(kind).overrides(raw, values)
     for assignment in overrides:
         apply_override(raw, assignment)
     return raw
@@ -153,8 +164,9 @@ def write_record(folder: Path, spec: dict, raw: dict, rng) -> Path:
 
 
 def kinds() -> list[str]:
-    """The hidden truths cycled through: none, each available library effect, outside."""
-    return ["none"] + [n for n, e in LIBRARY.items() if e.available] + [OUTSIDE]
+    """The hidden truths cycled through: none, each available library effect, outside the
+    library, two effects at once."""
+    return ["none"] + [n for n, e in LIBRARY.items() if e.available] + [OUTSIDE, TWO]
 
 
 def run_trial(kind: str, seed: int, workdir: Path, twin_cache: dict | None = None) -> dict:
@@ -172,15 +184,16 @@ def run_trial(kind: str, seed: int, workdir: Path, twin_cache: dict | None = Non
     held = [load_record(f) for f in folders[True]]
     result = diagnose(train, held, twin=Twin())
     expected = "unexplained" if kind == OUTSIDE else kind
+    correct = set(result["effect"].split("+")) == set(expected.split("+"))
     out = {"hidden": kind, "hidden_parameters": values, "diagnosed": result["effect"],
-           "correct": result["effect"] == expected, "verdict": result["verdict"]}
-    if kind in PRIMARY and result["effect"] == kind:
-        name = PRIMARY[kind]
-        fitted = result["fit"]["parameters"][name]
-        out["parameter"] = name
-        out["fitted"] = fitted["value"]
-        out["fitted_sigma"] = fitted["sigma"]
-        out["parameter_error"] = abs(fitted["value"] - values[name]) / values[name]
+           "correct": correct, "verdict": result["verdict"]}
+    if correct and kind not in ("none", OUTSIDE):
+        names = [PRIMARY[k] for k in kind.split("+")]
+        fitted = {n: result["fit"]["parameters"][n] for n in names}
+        out["fitted"] = {n: f["value"] for n, f in fitted.items()}
+        out["fitted_sigma"] = {n: f["sigma"] for n, f in fitted.items()}
+        out["parameter_error"] = max(abs(fitted[n]["value"] - values[n]) / values[n]
+                                     for n in names)
     held_out = result.get("heldout")
     out["heldout_gap_reduction"] = held_out["reduction"] if held_out else None
     return out
@@ -194,6 +207,7 @@ def selftest(trials: int = 7, seed: int = 0) -> dict:
         for i in range(trials):
             rows.append(run_trial(cycle[i % len(cycle)], seed * 100003 + i, Path(tmp)))
     library_rows = [r for r in rows if r["hidden"] in LIBRARY]
+    two_rows = [r for r in rows if "+" in r["hidden"]]
     none_rows = [r for r in rows if r["hidden"] == "none"]
     outside_rows = [r for r in rows if r["hidden"] == OUTSIDE]
     errors = [r["parameter_error"] for r in library_rows if "parameter_error" in r]
@@ -209,6 +223,7 @@ def selftest(trials: int = 7, seed: int = 0) -> dict:
         "effect_accuracy": share(library_rows),
         "none_accuracy": share(none_rows),
         "unexplained_accuracy": share(outside_rows),
+        "two_effect_accuracy": share(two_rows),
         "median_parameter_error": float(np.median(errors)) if errors else None,
         "max_parameter_error": float(np.max(errors)) if errors else None,
         "median_heldout_gap_reduction": float(np.median(reductions)) if reductions else None,
