@@ -66,3 +66,19 @@ def test_cli_selftest_json(capsys):
         assert key in out
     assert out["trials"] == 1 and out["none_accuracy"] == 1.0
     assert out["effect_accuracy"] is None or math.isfinite(out["effect_accuracy"])
+
+
+def test_selftest_arm_phases_are_the_scenario_motion_plan():
+    # The synthetic accelerometer records carry the phase windows of scoop_sample_chain_1g's
+    # motion plan, written to 1 ms.
+    from dem.schema import load
+    from twin.scenario import load_raw
+    from twin.twin_config import TwinConfig
+    from twin.twin_run import TwinRun
+
+    raw = load_raw(selftest.ARM_SCENARIO)
+    run = TwinRun(load(TwinConfig, raw["twin"], "twin"), None)
+    windows = {w.name: [w.start_s, w.end_s] for w in run.plan.windows}
+    assert windows.keys() == selftest.ARM_PHASES.keys()
+    for name, (start, end) in windows.items():
+        assert selftest.ARM_PHASES[name] == pytest.approx([start, end], abs=1e-3)

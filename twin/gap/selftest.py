@@ -42,9 +42,9 @@ from twin.scenario import resolve_path
 ROOT = Path(__file__).resolve().parents[2]
 GRAIN_SCENARIO = ROOT / "records" / "scenarios" / "gap_probe_ysz_dem.yaml"
 ARM_SCENARIO = "scoop_sample_chain_1g"
-ARM_PHASES = {"deploy": [0.0, 1.7], "scooping": [1.7, 8.5], "ascend": [8.5, 12.5],
-              "move_to_lander": [12.5, 16.5], "deposit": [16.5, 24.5]}
-"""Phase windows of scoop_sample_chain_1g's motions (angle / rate, one after the other), s."""
+ARM_PHASES = {"deploy": [0.0, 2.2], "scooping": [2.2, 9.5], "ascend": [9.5, 14.003],
+              "move_to_lander": [14.003, 18.506], "deposit": [18.506, 27.006]}
+"""Phase windows of scoop_sample_chain_1g's motion plan (``MotionPlan.windows``, to 1 ms), s."""
 OUTSIDE = "outside_library"
 TWO = "gas_drag+cohesion"
 COR_SIGMA = 0.005
