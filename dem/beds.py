@@ -9,7 +9,9 @@ A bed is made in two stages, both deterministic for a given seed:
    twice the bed.
 2. *Settle*: the core :class:`dem.simulation.Simulation` lets the column fall under gravity into
    the box (floor and four side walls) until the kinetic energy per particle drops below
-   ``settle_speed_mps`` worth (``½ m v²``) or ``max_settle_s`` is reached.
+   ``settle_speed_mps`` worth (``½ m v²``) or ``max_settle_s`` is reached, at the auto step with
+   ``dt_factor`` :data:`SETTLE_DT_FACTOR` (the largest allowed: a settled bed does not depend
+   on resolving each impact of the pour, and it halves the cost).
 
 The particle count is ``round(φ0 L W H / V_p)`` with φ0 = 187500 V_p / (75·75·30 mm³) = 0.5818,
 the packing of the dissertation's bed, so the default parameters give exactly 187,500 particles.
@@ -22,7 +24,18 @@ small box lower it a little (the first layer at a flat wall packs at ~0.5).
 
 The result is cached as ``cache/beds/<sha256 of the parameters>.npz`` (``position_m[N,3]``,
 ``radius_m[N]``, ``material[N]`` (names), ``box_m`` = [xmin, xmax, ymin, ymax, zmin]), the file
-format that ``particles: {file: ...}`` and ``twin bench dem --bed`` read.
+format that ``particles: {file: ...}`` and ``twin bench dem --bed`` read.  The key holds the bed
+block and the settling physics, not the solver's code: a bed cached before a change of the
+contact law (e.g. the exact-mode damping of dem.contact) is still used; delete ``cache/beds`` to
+settle afresh.
+
+Command line (progress bar, prints wall time, height and packing; ``benchmarks/make_full_bed.py``
+runs it for the table 4.5 bed)::
+
+    python -m dem.beds                      # 187,500 spheres, 75 x 75 x 30 mm, table 4.16
+    python -m dem.beds --particles 20000    # the benchmark's case (a) beds: 20,000 / 100,000
+
+:func:`benchmark_bed_file` gives the cached file of case (a) to ``dem.bench``.
 """
 
 from __future__ import annotations
@@ -43,6 +56,9 @@ PACKING_TABLE_4_5 = 187_500 * math.pi / 6 * 1e-9 / (0.075 * 0.075 * 0.030)
 """Packing fraction of the dissertation's bed: 187,500 spheres of 1 mm in 75 × 75 × 30 mm."""
 
 DEFAULT_CACHE_DIR = Path(__file__).resolve().parent.parent / "cache" / "beds"
+
+SETTLE_DT_FACTOR = 0.4
+"""Fraction of the Rayleigh step (eq. 4.21) used while settling."""
 
 TABLE_4_16_MATERIALS = {
     "particle": {"youngs_modulus_Pa": 1.0e8, "poisson_ratio": 0.35, "density_kgm3": 3000.0},
@@ -202,7 +218,8 @@ def settle_block(config: BedConfig, position_m: np.ndarray, particles_file: str,
     radius = np.full(len(position_m), config.radius_m)
     np.savez(particles_file, position_m=position_m, radius_m=radius,
              material=np.full(len(position_m), config.material))
-    return {**physics, "particles": {"file": str(particles_file)},
+    return {**physics, "dt_s": "auto", "dt_factor": SETTLE_DT_FACTOR,
+            "particles": {"file": str(particles_file)},
             "walls": box_walls(config.box_m, config.wall_material)}
 
 
@@ -224,19 +241,35 @@ def translational_energy_J(state) -> float:
     return float(0.5 * np.sum(state.mass_kg * np.sum(state.velocity_mps**2, axis=1)))
 
 
-def settle(sim, config: BedConfig, check_every_s: float = 0.005) -> float:
+def settle(sim, config: BedConfig, check_every_s: float = 0.005, progress: bool = False) -> float:
     """Step `sim` until the rms speed (from the translational kinetic energy) is below
     ``settle_speed_mps``, after at least the free-fall time of the column, or until
-    ``max_settle_s``; returns the simulated time, s."""
+    ``max_settle_s``; returns the simulated time, s.  `progress`: a tqdm bar over simulated
+    time (to ``max_settle_s``) showing the rms speed."""
     state = sim.state
     column_m = float(np.max(state.position_m[:, 2]) - config.box_m[4])
     fall_s = math.sqrt(2.0 * column_m / 9.81)
-    threshold_J = settle_energy_J(config, float(np.sum(state.mass_kg)))
+    mass_kg = float(np.sum(state.mass_kg))
+    threshold_J = settle_energy_J(config, mass_kg)
     chunk = max(1, round(check_every_s / sim.dt_s))
-    while sim.time_s < config.max_settle_s:
-        sim.step(chunk)
-        if sim.time_s >= fall_s and translational_energy_J(sim.state) < threshold_J:
-            break
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(config.max_settle_s * 1e3), unit="ms", desc="settling")
+    try:
+        while sim.time_s < config.max_settle_s:
+            sim.step(chunk)
+            energy_J = translational_energy_J(sim.state)
+            if bar is not None:
+                bar.update(round(sim.time_s * 1e3) - bar.n)
+                bar.set_postfix(rms_mps=f"{math.sqrt(2.0 * energy_J / mass_kg):.3g}",
+                                target=f"{config.settle_speed_mps:g}")
+            if sim.time_s >= fall_s and energy_J < threshold_J:
+                break
+    finally:
+        if bar is not None:
+            bar.close()
     return sim.time_s
 
 
@@ -247,7 +280,7 @@ def settle_energy_J(config: BedConfig, total_mass_kg: float) -> float:
 
 def make_bed(config: BedConfig | None = None, dem=None, seed: int | None = None,
              cache_dir: Path | str | None | Literal["default"] = "default",
-             path: str = "dem.particles.bed") -> dict[str, np.ndarray]:
+             path: str = "dem.particles.bed", progress: bool = False) -> dict[str, np.ndarray]:
     """A settled bed: pour, settle with the core solver, cache (see the module docstring).
 
     Args:
@@ -259,6 +292,7 @@ def make_bed(config: BedConfig | None = None, dem=None, seed: int | None = None,
         cache_dir: where settled beds are kept (None: no cache; "default":
             :data:`DEFAULT_CACHE_DIR`, read at call time).
         path: key path of the bed block, for error messages.
+        progress: show a progress bar while settling.
 
     Returns:
         ``{"position_m": [N, 3], "radius_m": [N], "material": [N] names, "box_m": [5],
@@ -278,18 +312,15 @@ def make_bed(config: BedConfig | None = None, dem=None, seed: int | None = None,
         if name not in physics.get("materials", {}):
             raise InputError(f"{path}.{key}", f"unknown material {name!r}; defined: "
                              f"{', '.join(physics.get('materials', {}))}")
-    cached = None
-    if cache_dir == "default":
-        cache_dir = DEFAULT_CACHE_DIR
-    if cache_dir is not None:
-        cached = Path(cache_dir) / f"{cache_key(config, physics)}.npz"
+    cached = None if cache_dir is None else cache_file(config, dem, cache_dir)
+    if cached is not None:
         if cached.is_file():
             with np.load(cached) as data:
                 return {k: data[k] for k in data.files}
     with tempfile.TemporaryDirectory() as tmp:
         raw = settle_block(config, pour(config), str(Path(tmp) / "column.npz"), physics)
         sim = Simulation.from_dict(raw, seed=config.seed, path=f"{path}(settling)")
-    settle_time_s = settle(sim, config)
+    settle_time_s = settle(sim, config, progress=progress)
     bed = {
         "position_m": sim.state.position_m.copy(),
         "radius_m": sim.state.radius_m.copy(),
@@ -303,3 +334,57 @@ def make_bed(config: BedConfig | None = None, dem=None, seed: int | None = None,
         np.savez(partial, **bed)
         partial.replace(cached)
     return bed
+
+
+def cache_file(config: BedConfig, dem=None,
+               cache_dir: Path | str | Literal["default"] = "default") -> Path:
+    """Where :func:`make_bed` keeps the bed of `config` settled with the physics of `dem`."""
+    directory = DEFAULT_CACHE_DIR if cache_dir == "default" else Path(cache_dir)
+    return directory / f"{cache_key(config, settling_physics(dem))}.npz"
+
+
+def benchmark_bed_file(n_particles: int, seed: int = 0,
+                       cache_dir: Path | str | Literal["default"] = "default",
+                       progress: bool = False) -> Path:
+    """The cached settled bed of the benchmark's case (a): `n_particles` 1 mm spheres of table
+    4.16 in an Al 6061-T6 box 30 mm deep (table 4.5's bed at scale n/187,500), settled first if
+    not cached (an hour for 100,000 on two cores: make it with ``python -m dem.beds``).
+
+    Returns:
+        The npz (``position_m``, ``radius_m``, ``material``, ``box_m``) for ``--bed``.
+    """
+    config = BedConfig(scale=n_particles / 187_500, seed=seed)
+    file = cache_file(config, None, cache_dir)
+    if not file.is_file():
+        make_bed(config, cache_dir=file.parent, progress=progress)
+    return file
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """``python -m dem.beds``: settle (or find in the cache) a table 4.16 bed; print its figures."""
+    import argparse
+    import time
+
+    parser = argparse.ArgumentParser(prog="python -m dem.beds", description=main.__doc__)
+    parser.add_argument("--particles", type=int, default=187_500,
+                        help="particle count (footprint scales with it; default: table 4.5)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--cache-dir", default="default",
+                        help=f"where beds are cached (default {DEFAULT_CACHE_DIR})")
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    file = benchmark_bed_file(args.particles, args.seed, args.cache_dir, progress=True)
+    wall_s = time.perf_counter() - started
+    with np.load(file) as bed:
+        position, radius, box = bed["position_m"], bed["radius_m"], bed["box_m"]
+        settle_s = float(bed["settle_time_s"])
+    figures = {"file": str(file), "particles": len(radius), "wall_s": wall_s,
+               "settle_time_s": settle_s, "bed_height_m": bed_height_m(position, box),
+               "packing_fraction": packing_fraction(position, radius, box),
+               "footprint_m": [float(box[1] - box[0]), float(box[3] - box[2])]}
+    print(json.dumps(figures, indent=1))
+    return figures
+
+
+if __name__ == "__main__":
+    main()

@@ -1,4 +1,4 @@
-"""Contact parameter tables per material and material pair (table 4.2) and the critical step (eq. 4.21).
+"""Contact tables per material and material pair (table 4.2) and the critical step (eq. 4.21).
 
 Kernels take one packed array ``pair_params[M, M, N_PAIR_PARAMS]`` (symmetric in the two material
 indices) whose last axis is addressed with the ``PAIR_*`` column constants below:
@@ -55,10 +55,11 @@ indices) whose last axis is addressed with the ``PAIR_*`` column constants below
   0 unless that effect is on (:func:`use_viscoelastic_damping`).
 * ``PAIR_CLAMP``: 1.0 in ``exact`` mode: the total normal force is clamped at zero (no tensile
   force) and its damping is discretised as above; 0.0 in ``tsuji`` mode: the damping may pull
-  and is sampled at the step (as LIGGGHTS with its default ``limitForce off``).  Without the clamp the eq. 4.9 β is in fact the exact continuous-time
-  solution of the damped-Hertz impact (checked numerically: e realised to 1e-9); LIGGGHTS's drift
-  (0.634 for 0.6424 at dt = 5e-6 s) is time discretisation.  With the physically required clamp
-  eq. 4.9 over-predicts e (0.668 for 0.6424), which the ``exact`` calibration removes.
+  and is sampled at the step (as LIGGGHTS with its default ``limitForce off``).  Without the
+  clamp the eq. 4.9 β is in fact the exact continuous-time solution of the damped-Hertz impact
+  (checked numerically: e realised to 1e-9); LIGGGHTS's drift (0.634 for 0.6424 at dt = 5e-6 s)
+  is time discretisation.  With the physically required clamp eq. 4.9 over-predicts e (0.668
+  for 0.6424), which the ``exact`` calibration removes.
 """
 
 from __future__ import annotations
@@ -97,7 +98,7 @@ class ContactTables:
         youngs_modulus_Pa: E per material, shape [M], Pa.
         poisson_ratio: ν per material, shape [M].
         density_kgm3: ρ per material, shape [M], kg/m³.
-        restitution: input coefficient of restitution e per pair, shape [M, M] (NaN: pair not given).
+        restitution: input coefficient of restitution e per pair, shape [M, M] (NaN: not given).
         static_friction: μs per pair, shape [M, M].
         rolling_friction: μr per pair, shape [M, M].
         restitution_mode: ``"exact"`` or ``"tsuji"`` (how ``PAIR_BETA`` was resolved from e).

@@ -120,3 +120,29 @@ def test_scenario_bed_block_builds_the_simulation(tmp_path, monkeypatch):
     raw["particles"]["bed"]["material"] = "sand"
     with pytest.raises(InputError, match="dem.particles.bed.material"):
         Simulation.from_dict(raw)
+
+
+def test_benchmark_bed_file_is_the_cached_table_4_16_bed(tmp_path, monkeypatch):
+    # The benchmark's case (a) (dem.bench --bed): n spheres of table 4.5's bed at scale
+    # n/187,500, settled once into the cache and found there afterwards. Settling is replaced
+    # by a no-op here (the real one is tested above); what is checked is the wiring.
+    settled = []
+    monkeypatch.setattr(beds, "settle", lambda sim, config, **kw: settled.append(1) or 0.0)
+    file = beds.benchmark_bed_file(2_000, cache_dir=tmp_path)
+    assert file == beds.cache_file(load(beds.BedConfig, {"scale": 2_000 / 187_500}),
+                                   None, tmp_path)
+    with np.load(file) as bed:
+        assert bed["position_m"].shape == (2_000, 3)
+        half = 0.075 * math.sqrt(2_000 / 187_500) / 2  # 3.87 mm
+        assert bed["box_m"] == pytest.approx([-half, half, -half, half, 0.0], abs=1e-9)
+    assert beds.benchmark_bed_file(2_000, cache_dir=tmp_path) == file
+    assert len(settled) == 1  # the second call read the cache
+
+
+def test_cache_key_changes_with_the_bed_and_the_physics():
+    config = load(beds.BedConfig, SETTLE)
+    physics = beds.settling_physics(None)
+    key = beds.cache_key(config, physics)
+    assert beds.cache_key(config, {**physics, "restitution_mode": "tsuji"}) != key
+    assert beds.cache_key(load(beds.BedConfig, {**SETTLE, "seed": 1}), physics) != key
+    assert beds.cache_key(load(beds.BedConfig, SETTLE), beds.settling_physics(None)) == key

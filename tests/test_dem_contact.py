@@ -1,4 +1,4 @@
-"""Single- and two-body contacts against closed forms: Hertz impact, restitution, friction, rolling."""
+"""One and two-body contacts against closed forms: Hertz impact, restitution, friction, rolling."""
 
 import math
 

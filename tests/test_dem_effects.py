@@ -265,7 +265,8 @@ def _vdr_impact(speed_mps, dissipative_constant_s, wall):
         # impact's COR depends on where the steps fall by about 1 %, dem.materials)
         "gravity_mps2": [0, 0, 0], "dt_s": 1.0e-6,
         "materials": {"grain": VDR_GRAIN, "al": VDR_WALL},
-        "pairs": [{"materials": ["grain", "grain"], **pair}, {"materials": ["grain", "al"], **pair}],
+        "pairs": [{"materials": ["grain", "grain"], **pair},
+                  {"materials": ["grain", "al"], **pair}],
         "particles": {"explicit": particles},
         "walls": [{"type": "plane", "point_m": [0, 0, 0], "normal": [0, 0, 1], "material": "al"}]
         if wall else [],
