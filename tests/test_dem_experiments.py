@@ -22,6 +22,22 @@ def test_drop_test_recovers_table_4_29_cor(material, drop_height_m):
     assert result.speed_in_mps == pytest.approx(math.sqrt(2 * 9.81 * drop_height_m), rel=1e-3)
 
 
+def test_drop_test_at_the_liggghts_step_stays_near_the_input():
+    # At the LIGGGHTS deck's dt = 5e-6 s the 1 mm, 0.1 GPa sphere's contact lasts only ~7 steps,
+    # where a single impact's COR depends on where the steps fall (dem.materials). Measured over
+    # the six drops of table 4.29: exact -0.75..+1.09 %, tsuji (eq. 4.9, as LIGGGHTS) -5.9..+4.7 %.
+    # Bars: 1.5 % for each exact drop, and exact at least 3x closer than tsuji on average.
+    exact, tsuji = [], []
+    for material, (mu, table, _) in experiments.TABLE_4_29.items():
+        for height, cor in table.items():
+            for mode, errors in (("exact", exact), ("tsuji", tsuji)):
+                result = experiments.drop_test(cor, height, material, mu, dt_s=5e-6,
+                                               restitution_mode=mode)
+                errors.append(abs(result.restitution / cor - 1))
+    assert max(exact) < 0.015
+    assert 3 * np.mean(exact) < np.mean(tsuji)
+
+
 def test_rebound_restitution_of_a_sampled_bounce():
     z = np.array([1.2, 1.1, 0.9, 0.8, 0.95, 1.05, 1.2])
     vz = np.array([-2.0, -2.0, -1.0, 0.0, 1.0, 1.5, 1.4])
