@@ -194,3 +194,36 @@ def test_models_without_footpads_have_no_check():
                                 mujoco.MjModel.from_xml_path(
                                     str(SCENARIOS.parent / "models/lander4/scene.xml")))
     assert found.footpads == [f"footpad{n}_geom" for n in (1, 2, 3, 4)]  # by number
+
+
+def test_killed_lander_run_resumes_to_the_same_check(tmp_path):
+    """A lander run killed after its first checkpoint and resumed: the settling is redone, then
+    replaced by the checkpointed state, so the check and its time series equal a clean run's."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    def twin(*args):
+        return subprocess.Popen([sys.executable, "-m", "twin.cli", *args, "--no-progress"],
+                                stderr=subprocess.PIPE, text=True)
+
+    args = [str(SCENARIOS / "lander_static_3leg.yaml"), "--set", "twin.duration_s=4.0",
+            "--checkpoint-every", "0.05"]
+    clean, killed = tmp_path / "clean", tmp_path / "killed"
+    assert twin("run", *args, "--out", str(clean)).wait(timeout=600) == 0
+    process = twin("run", *args, "--out", str(killed))
+    deadline = time.monotonic() + 300
+    while not (killed / "checkpoint" / "checkpoint.npz").exists():
+        assert time.monotonic() < deadline and process.poll() is None
+        time.sleep(0.02)
+    process.send_signal(signal.SIGKILL)
+    process.wait(timeout=60)
+    if (killed / "results.json").exists():
+        pytest.skip("the run finished before it could be killed")
+    assert twin("run", "--resume", str(killed)).wait(timeout=600) == 0
+    checks = [json.loads((d / "results.json").read_text())["lander_check"] for d in (clean, killed)]
+    assert checks[0] == checks[1]
+    with np.load(clean / "timeseries.npz") as a, np.load(killed / "timeseries.npz") as b:
+        for key in [k for k in a.files if k.startswith(("margin.", "mistral.", "lander."))]:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
