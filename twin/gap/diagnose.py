@@ -175,7 +175,8 @@ class Fit:
 
 def _objective(twin: Twin, records: list[Record], effect: Effect):
     def deviance(u) -> float:
-        values = {p.name: p.from_unit(float(x)) for p, x in zip(effect.parameters, np.atleast_1d(u))}
+        values = {p.name: p.from_unit(float(x))
+                  for p, x in zip(effect.parameters, np.atleast_1d(u))}
         return sum(t.deviance for r in records for t in twin.terms(r, effect, values))
     return deviance
 

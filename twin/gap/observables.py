@@ -73,8 +73,8 @@ def scalar_term(record: str, obs, twin_value: float, twin_sigma: float) -> Term:
     sigma = math.hypot(obs.sigma, twin_sigma)
     r = (twin_value - obs.value) / sigma
     return Term(record, obs.name, "scalar", r * r, 1.0, 2.0, 1,
-                {"record_value": obs.value, "twin_value": twin_value, "sigma": sigma, "standardised": r,
-                 "probe": obs.probe, **obs.args})
+                {"record_value": obs.value, "twin_value": twin_value, "sigma": sigma,
+                 "standardised": r, "probe": obs.probe, **obs.args})
 
 
 def _cubic(tau: np.ndarray):

@@ -13,11 +13,11 @@ exercises:
 * ``rolling_distance``: a sphere rolling without slip at ``speed_mps`` on the plane; distance
   along x after ``duration_s``. The EPSD2 torque cap ``μr R F_n`` (eq. 4.16) sets the
   deceleration, not the stiffness, so the probe lowers the particle's Young's modulus to
-  1 MPa (static overlap < 1e-3 R) to take a 10x longer step.
+  1 MPa (static overlap about 1e-3 R) to take a 10x longer step.
 * tracks (figure 4.60): every track is replayed from its first observed state (a cubic fit per
-  axis) in free flight (no walls), all tracks in one DEM run, track k shifted by k (0.1 m + 4 R) along y
-  (free flight in a uniform gas and gravity is translation invariant, and the shift keeps the
-  replays out of contact). Without contacts the stiffness plays no role, so the particle's
+  axis) in free flight (no walls), all tracks in one DEM run, track k shifted by k (0.1 m + 4 R)
+  along y (free flight in a uniform gas and gravity is translation invariant, and the shift
+  keeps the replays out of contact). Without contacts the stiffness plays no role, so the particle's
   Young's modulus is lowered until the Rayleigh step allows dt = 1e-4 s.
 * signals: the tool-site acceleration of the twin's arm-disturbance model (eq. 4.31, §4.4.1) on
   the record's phase windows; zero when ``twin.effects.disturbances`` is off (a rigid arm). The

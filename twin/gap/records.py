@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -94,7 +94,6 @@ class Record:
     tracks: Tracks | None = None
     signals: Signals | None = None
     provenance: str = ""
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 class _Located:

@@ -169,7 +169,7 @@ def kinds() -> list[str]:
     return ["none"] + [n for n, e in LIBRARY.items() if e.available] + [OUTSIDE, TWO]
 
 
-def run_trial(kind: str, seed: int, workdir: Path, twin_cache: dict | None = None) -> dict:
+def run_trial(kind: str, seed: int, workdir: Path) -> dict:
     """One blind trial: write the campaign with the hidden truth, diagnose, score."""
     rng = np.random.default_rng(seed)
     values, overrides = draw_truth(kind, rng)
