@@ -33,6 +33,11 @@ from dem.materials import (PAIR_CLAMP, PAIR_GAMMA_N, PAIR_GAMMA_T, PAIR_MU_R, PA
                            PAIR_SHEAR, PAIR_VISCO_N, PAIR_YOUNGS)
 
 
+SERIES_MAX_STEP = 0.02
+"""Overlap change per step, as a fraction of the overlap, below which the exact-mode damping uses
+its series form (no square roots; equal to the closed form to round-off)."""
+
+
 @njit(cache=True)
 def contact_force(delta_n, normal, v_rel, w_rel, r_eff, m_eff, r_roll, params, shear, roll, dt):
     """Force and EPSD2 rolling torque on this particle for one contact with overlap delta_n > 0.
@@ -177,7 +182,16 @@ def _exact_normal_force(delta_n, vn, kn, gamma_hertz, gamma_visco, m_eff, dt):
         force = kn * delta_n - gamma * vn
         return force if force > 0.0 else 0.0
     step = vn * dt  # overlap change over one step is -step
-    if abs(step) > 1e-8 * delta_n:
+    if abs(step) <= SERIES_MAX_STEP * delta_n:
+        # a lasting contact (a resting bed): the window averages as their series in u = -step /
+        # (2 δ), hi, lo = δ (1 ± u): γ_p [1 + (p-1)(p-2)/6 u² + (p-1)(p-2)(p-3)(p-4)/120 u⁴]
+        # for δ^(p-1) damping, p = 5/4 and 3/2; the next terms are < 4e-15 at u = 0.01 (and the
+        # closed form below loses digits to cancellation there)
+        u = 0.5 * step / delta_n
+        u2 = u * u
+        gamma = (gamma_hertz * (1.0 - u2 * (1.0 / 32.0 + 0.00751953125 * u2))
+                 + gamma_visco * (1.0 - u2 * (1.0 / 24.0 + 0.0078125 * u2)))
+    else:
         lo = delta_n + 0.5 * step
         if delta_n + step <= 0.0:
             lo = 0.0
@@ -194,5 +208,6 @@ def _exact_normal_force(delta_n, vn, kn, gamma_hertz, gamma_visco, m_eff, dt):
                 -step * quad)
         if gamma_visco != 0.0:
             gamma += gamma_visco * (2.0 / 3.0) * (hi * root_hi - lo * root_lo) / (-step * root)
-    force = kn * delta_n - gamma / (1.0 + 0.25 * gamma * dt / m_eff) * vn
+    # γ / (1 + γ dt / (4 m*)) with one division
+    force = kn * delta_n - gamma * m_eff / (m_eff + 0.25 * gamma * dt) * vn
     return force if force > 0.0 else 0.0

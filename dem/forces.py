@@ -140,10 +140,11 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 reaction[p, 4] = -my - arm_j * cy
                 reaction[p, 5] = -mz - arm_j * cz
                 contacts += 1
-                ratio = delta / min(ri, rj)
-                reaction[p, 6] = ratio
-                if ratio > worst:
-                    worst = ratio
+                r_min = min(ri, rj)
+                reaction[p, 6] = delta
+                reaction[p, 7] = r_min
+                if delta > worst * r_min:  # divide only when the ratio is a new maximum
+                    worst = delta / r_min
             if planes_stale:
                 near = np.int64(0)
                 for p in range(n_planes):
@@ -224,8 +225,8 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
         worst = overlap_ratio[j]
         for k in range(reverse_start[j], reverse_start[j + 1]):
             p = reverse_pair[k]
-            ratio = reaction[p, 6]
-            if ratio > 0.0:
+            delta = reaction[p, 6]
+            if delta > 0.0:
                 fx += reaction[p, 0]
                 fy += reaction[p, 1]
                 fz += reaction[p, 2]
@@ -233,8 +234,8 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
                 ty += reaction[p, 4]
                 tz += reaction[p, 5]
                 contacts += 1
-                if ratio > worst:
-                    worst = ratio
+                if delta > worst * reaction[p, 7]:
+                    worst = delta / reaction[p, 7]
         force_N[j, 0] = fx
         force_N[j, 1] = fy
         force_N[j, 2] = fz

@@ -216,8 +216,8 @@ class PairTable(NamedTuple):
         partner: [P] int32, the second member j > i of each pair, increasing along a row.
         reverse_pair: [P] int32, pair indices grouped by j (bounds ``reverse_start``), i
             increasing.
-        reaction: [P, 8] float64 scratch: force (N) and torque (N m) of each pair on j, then
-            its overlap ratio (0 when not in contact), then padding (one cache line a pair).
+        reaction: [P, 8] float64 scratch, one cache line a pair: force (N) and torque (N m) of
+            the pair on j, its overlap (m; 0 when not in contact) and smaller radius (m).
         near_planes: [n] int64, bit p set when plane p was within reach of particle i at the
             build (gap below R_i + skin); the kernels visit only these planes (and those with
             history).
