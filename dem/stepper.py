@@ -1,11 +1,11 @@
 """Many velocity-Verlet steps in one compiled call when no Python hook needs to run in between."""
 
+import numpy as np
 from numba import njit
 
 from dem.forces import particle_forces
-from dem.integrate import first_blowup, kick_drift, kick_status
+from dem.integrate import CHUNK, kick_drift_moved, kick_status_blowup
 from dem.mesh_contact import advance_poses, mesh_forces
-from dem.neighbours import max_displacement2
 
 DONE = 0
 NEED_REBUILD = 1
@@ -31,13 +31,17 @@ def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_vel
         ``steps_completed`` is done: rebuild, then call again with `resume_after_drift`);
         BLOWUP_NAN or BLOWUP_OVERLAP with the offending particle (the step is completed).
     """
+    n_chunks = (position_m.shape[0] + CHUNK - 1) // CHUNK
+    chunk_worst = np.empty(n_chunks)
+    chunk_first = np.empty(2 * n_chunks, np.int64)
     for s in range(n_steps):
         if not (s == 0 and resume_after_drift):
-            kick_drift(position_m, velocity_mps, angular_velocity_radps, force_N, torque_Nm,
-                       mass_kg, inertia_kgm2, active, dt_s)
+            moved2 = kick_drift_moved(position_m, velocity_mps, angular_velocity_radps, force_N,
+                                      torque_Nm, mass_kg, inertia_kgm2, active, dt_s,
+                                      reference_m, chunk_worst)
             if n_meshes > 0:
                 advance_poses(mesh_motion, dt_s)
-            if max_displacement2(position_m, reference_m, active) > half_skin2:
+            if moved2 > half_skin2:
                 return s, NEED_REBUILD, -1
         particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
                         material_id, active, gravity_mps2, neighbours, count, shear, roll,
@@ -49,11 +53,10 @@ def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_vel
                         material_id, active, pair_params, dt_s, mesh_geometry, mesh_motion,
                         mesh_history, mesh_wrench, force_N, torque_Nm, contact_count,
                         overlap_ratio)
-        kick_status(position_m, velocity_mps, angular_velocity_radps, force_N, torque_Nm,
-                    mass_kg, inertia_kgm2, active, contact_count, status, region_id, domain_m,
-                    region_m, dt_s)
-        code, particle = first_blowup(position_m, velocity_mps, angular_velocity_radps,
-                                      overlap_ratio, active, max_overlap_ratio)
+        code, particle = kick_status_blowup(
+            position_m, velocity_mps, angular_velocity_radps, force_N, torque_Nm, mass_kg,
+            inertia_kgm2, active, contact_count, status, region_id, domain_m, region_m, dt_s,
+            overlap_ratio, max_overlap_ratio, chunk_first)
         if code != 0:
             return s + 1, code + 1, particle
     return n_steps, DONE, -1
