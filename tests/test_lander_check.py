@@ -227,3 +227,32 @@ def test_killed_lander_run_resumes_to_the_same_check(tmp_path):
     with np.load(clean / "timeseries.npz") as a, np.load(killed / "timeseries.npz") as b:
         for key in [k for k in a.files if k.startswith(("margin.", "mistral.", "lander."))]:
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
+def test_steep_slope_violates_the_slide_margin_not_the_friction(tmp_path):
+    # 20 deg slope: tan 20 deg = 0.36 < mu = 0.5, so the lander stands, but above
+    # mu / (1 + M_xy) = 0.25 (M_xy = 100 %). MISTRAL's equal springs load every footpad at
+    # |R_xy| / R_z = tan 20 deg: all three violate the slide margin. MuJoCo's friction
+    # saturates the lightly loaded uphill footpad 1 at the cone (|R_xy| = mu R_z) and leaves the
+    # downhill footpad 3 below 0.25 (measured 0.248): footpads 1 and 2 violate, 3 does not.
+    raw = load_yaml_file(SCENARIOS / "lander_static_3leg.yaml")["twin"]
+    raw["model"]["params"]["slope_deg"] = [0.0, -20.0]
+    raw["duration_s"] = 0.1
+    run = TwinRun(load(TwinConfig, raw, "twin"), None)
+    check = run.run(tmp_path)["lander_check"]
+    with np.load(tmp_path / "timeseries.npz") as data:
+        arrays = {k: data[k] for k in data.files}
+    times = arrays["time_s"]
+    assert check["violations"]["intervals_s"] == [[times[0], times[-1]]]
+    assert check["binding"]["limit"] == "slide" and check["binding"]["value"] < 0
+    counts = check["violations"]["per_footpad"]
+    assert [counts[f"footpad{n}_geom"]["slide"] for n in (1, 2, 3)] == [len(times), len(times), 0]
+    assert all(v["lift"] == 0 for v in counts.values()) and check["min_lift_margin_N"]["value"] > 0
+    for n in (1, 2, 3):
+        assert (arrays[f"margin.footpad{n}_geom.slide_mistral_N"] < 0).all()
+    pad1 = arrays["footpad.footpad1_geom.force_N"]
+    ratio = np.hypot(pad1[:, 0], pad1[:, 1]) / pad1[:, 2]
+    np.testing.assert_allclose(ratio, 0.5, rtol=1e-3)  # on the friction cone
+    # yet the lander stands: the other pads hold it (measured 6e-8 m/s; 1e-6 m/s is a creep of
+    # 0.1 um over the 0.1 s)
+    assert np.abs(arrays["joint_qvel"][:, :3]).max() < 1e-6
