@@ -226,6 +226,8 @@ def selftest(trials: int = 7, seed: int = 0) -> dict:
         "two_effect_accuracy": share(two_rows),
         "median_parameter_error": float(np.median(errors)) if errors else None,
         "max_parameter_error": float(np.max(errors)) if errors else None,
+        "two_effect_max_parameter_error": max(
+            (r["parameter_error"] for r in two_rows if "parameter_error" in r), default=None),
         "median_heldout_gap_reduction": float(np.median(reductions)) if reductions else None,
         "min_heldout_gap_reduction": float(np.min(reductions)) if reductions else None,
         "confusion": [{"hidden": h, "diagnosed": d, "count": c}
