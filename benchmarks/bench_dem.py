@@ -8,7 +8,11 @@ peak resident memory.  On a machine shared with other jobs the CPU-second figure
 estimate of the per-core rate.  Usage:
 
     python benchmarks/bench_dem.py [--sizes 20000 100000] [--threads 1 2] [--steps 200]
-        [--bed FILE.npz] [--cutter]
+        [--bed FILE.npz] [--cutter] [--mode exact|tsuji]
+
+Without ``--bed`` each size uses the cached settled bed (``dem.bench.settled_bed``: make the
+20,000 bed once with ``nice -n 10 python -m dem.beds --particles 20000``; larger sizes are copies
+of it side by side) and falls back to a sagging lattice, named in the output, if none is cached.
 """
 
 from __future__ import annotations
@@ -27,6 +31,8 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--bed", default=None, help="npz with position_m, radius_m, box_m")
     parser.add_argument("--cutter", action="store_true", help="case (b): 20k bed and cutters")
+    parser.add_argument("--mode", default="exact", choices=["exact", "tsuji"],
+                        help="restitution mode (tsuji: the damping of LIGGGHTS's hertz model)")
     parser.add_argument("--json", action="store_true", help="one JSON object per line")
     args = parser.parse_args()
     if args.cutter:
@@ -42,7 +48,8 @@ def main() -> None:
     sizes = [None] if args.bed else args.sizes
     for n in sizes:
         for threads in args.threads:
-            result = run_bench(n or 0, threads, args.steps, bed_file=args.bed)
+            result = run_bench(n or 0, threads, args.steps, bed_file=args.bed,
+                               restitution_mode=args.mode)
             result["peak_rss_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
             if args.json:
                 print(json.dumps(result), flush=True)
@@ -51,7 +58,8 @@ def main() -> None:
                   f"{result['particle_steps_per_s'] / 1e6:6.2f} M particle-steps/s wall  "
                   f"{result['particle_steps_per_cpu_s'] / 1e6:6.2f} M per CPU-s  "
                   f"warm-up {result['warmup_s']:.1f} s  rebuilds {result['neighbour_rebuilds']}  "
-                  f"peak RSS {result['peak_rss_MB']:.0f} MB", flush=True)
+                  f"peak RSS {result['peak_rss_MB']:.0f} MB  {args.mode}  bed {result['bed']}",
+                  flush=True)
 
 
 if __name__ == "__main__":

@@ -1,12 +1,14 @@
-"""DEM throughput benchmark (issue case a): a resting 1 mm bed in a box, table 4.16 materials.
+"""DEM throughput benchmark (issue case a): a settled 1 mm bed in a box, table 4.16 materials.
 
-The bed is either read from ``bed_file`` (``position_m[N,3]``, ``radius_m[N]``, ``box_m`` = [xmin,
-xmax, ymin, ymax, zmin], e.g. a ``dem.beds`` cache file, so another engine can be timed on the same
-state; particles are renumbered in cell order for memory locality) or, by default, laid out as
-touching columns (square lattice, 6 contacts per particle like a random bed) sagging under gravity
-onto the floor: it takes seconds to build where settling a poured 100,000-particle bed takes an hour
-on two cores. Timing covers stepping only, after a warm-up call that includes the JIT compilation
-(``warmup_s``).
+The bed is read from ``bed_file`` (``position_m[N,3]``, ``radius_m[N]``, ``box_m`` = [xmin, xmax,
+ymin, ymax, zmin], e.g. a ``dem.beds`` cache file, so another engine can be timed on the same
+state) or, by default, is the settled benchmark bed of ``dem.beds.benchmark_bed_file`` when it is
+cached (``python -m dem.beds --particles 20000``), or k copies of the cached 20,000 bed side by
+side along x for k x 20,000 particles (a settled state of any size without an hour of settling
+per size). Particles are renumbered in cell order for memory locality (LIGGGHTS sorts its atoms
+likewise). Without a cached bed the benchmark falls back to touching columns (square lattice, 6
+contacts per particle) sagging under gravity onto the floor, and says so in ``bed``. Timing
+covers stepping only, after a warm-up call that includes the JIT compilation (``warmup_s``).
 """
 
 from __future__ import annotations
@@ -39,6 +41,9 @@ DT_S = 5.0e-6
 
 RADIUS_M = 0.5e-3
 
+TILE_PARTICLES = 20_000
+"""Size of the cached settled bed that larger benchmark beds are tiled from."""
+
 
 def lattice_bed(n: int, radius_m: float = RADIUS_M, height_layers: int = 30):
     """n spheres in touching vertical columns on a square grid, bottom layer on the floor.
@@ -66,38 +71,74 @@ def cell_order(position_m: np.ndarray, cell_m: float) -> np.ndarray:
     return np.lexsort((position_m[:, 0], cells[:, 0], cells[:, 1], cells[:, 2]))
 
 
-def build(position_m, radius_m, box_m, dt_s: float = DT_S) -> Simulation:
+def settled_bed(n: int):
+    """The cached settled benchmark bed of about `n` particles (``dem.beds.benchmark_bed_file``),
+    or `n` / 20,000 copies of the cached 20,000 bed side by side along x.
+
+    Returns:
+        (position_m[N, 3], radius_m[N], box_m[5], label), or None if neither is cached.
+    """
+    from dem.beds import BedConfig, cache_file
+
+    for size, copies in ((n, 1), (TILE_PARTICLES, n // TILE_PARTICLES)):
+        file = cache_file(BedConfig(scale=size / 187_500), None)
+        if copies >= 1 and size * copies == n and file.is_file():
+            break
+    else:
+        return None
+    with np.load(file) as bed:
+        position, radius, box = bed["position_m"], bed["radius_m"], np.array(bed["box_m"])
+    length = box[1] - box[0]
+    position = np.concatenate([position + [k * length, 0.0, 0.0] for k in range(copies)])
+    box[1] = box[0] + copies * length
+    label = f"settled {file.name[:12]}" + (f" x {copies} along x" if copies > 1 else "")
+    return position, np.tile(radius, copies), box, label
+
+
+def build(position_m, radius_m, box_m, dt_s: float = DT_S,
+          restitution_mode: str = "exact") -> Simulation:
     """Simulation of the bed with table 4.16 materials in the box's floor and four side walls."""
     with tempfile.TemporaryDirectory() as tmp:
         file = Path(tmp) / "bed.npz"
         np.savez(file, position_m=position_m, radius_m=radius_m,
                  material=np.full(len(radius_m), "particle"))
         return Simulation.from_dict({
-            "gravity_mps2": [0.0, 0.0, -9.81], "dt_s": dt_s, "restitution_mode": "exact",
+            "gravity_mps2": [0.0, 0.0, -9.81], "dt_s": dt_s, "restitution_mode": restitution_mode,
             **TABLE_4_16, "particles": {"file": str(file)}, "walls": box_walls(box_m, "al6061"),
             "initial_overlap_ratio": 0.05})
 
 
 def run_bench(particles: int = 20_000, threads: int = 1, steps: int = 200,
-              bed_file: str | None = None) -> dict:
+              bed_file: str | None = None, restitution_mode: str = "exact") -> dict:
     """Time `steps` steps of the resting bed on `threads` threads.
+
+    ``restitution_mode`` ``tsuji`` is the damping LIGGGHTS's ``hertz`` model uses (for timing
+    both engines on the same physics); ``exact`` is the default of ``dem.config``.
 
     Returns:
         JSON-ready dict: particles, threads, steps, wall_s (stepping only, after warm-up),
         particle_steps_per_s, cpu_s (process CPU time of the stepping), particle_steps_per_cpu_s
         (the rate of one fully busy core, less sensitive to other jobs than wall_s), warmup_s,
-        neighbour_rebuilds, dt_s, bed ("lattice" or the file).
+        neighbour_rebuilds, dt_s, restitution_mode, bed (the file, the cached settled bed, or
+        "lattice").
     """
     if bed_file is not None:
         with np.load(bed_file) as data:
             position, radius, box = data["position_m"], data["radius_m"], data["box_m"]
-        order = cell_order(position, 2.0 * float(np.max(radius)))
-        position, radius = position[order], radius[order]
+        label = bed_file
     else:
-        position, radius, box = lattice_bed(particles)
+        bed = settled_bed(particles)
+        if bed is None:
+            position, radius, box = lattice_bed(particles)
+            label = (f"lattice (no settled bed cached: python -m dem.beds --particles "
+                     f"{min(particles, TILE_PARTICLES)})")
+        else:
+            position, radius, box, label = bed
+    order = cell_order(position, 2.0 * float(np.max(radius)))
+    position, radius = position[order], radius[order]
     numba.set_num_threads(int(threads))
     started = time.perf_counter()
-    sim = build(position, radius, box)
+    sim = build(position, radius, box, restitution_mode=restitution_mode)
     sim.step(5)
     warmup_s = time.perf_counter() - started
     rebuilds = sim.neighbours.rebuilds
@@ -110,7 +151,7 @@ def run_bench(particles: int = 20_000, threads: int = 1, steps: int = 200,
         "wall_s": wall_s, "particle_steps_per_s": sim.n_particles * int(steps) / wall_s,
         "cpu_s": cpu_s, "particle_steps_per_cpu_s": sim.n_particles * int(steps) / cpu_s,
         "warmup_s": warmup_s, "neighbour_rebuilds": sim.neighbours.rebuilds - rebuilds,
-        "dt_s": sim.dt_s, "bed": bed_file or "lattice",
+        "dt_s": sim.dt_s, "restitution_mode": restitution_mode, "bed": label,
     }
 
 

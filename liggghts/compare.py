@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import re
 import shutil
 import subprocess
@@ -182,19 +183,14 @@ def bench_liggghts(bed_file: Path, steps: int, np_: int = 1) -> float:
     return atoms * n_steps / wall_s
 
 
-def bench_ours(bed_file: Path, steps: int) -> float:
-    """Particle-steps per second of our solver stepping the same bed (after a warm-up)."""
-    from dem.simulation import Simulation
+def bench_ours(bed_file: Path, steps: int, threads: int = 1) -> float:
+    """Particle-steps per second of our solver stepping the same bed in tsuji mode (the
+    ``twin bench dem --bed`` timing: after a warm-up, stepping only)."""
+    from dem.bench import run_bench
 
-    with np.load(bed_file) as bed:
-        box = bed["box_m"]
-    raw = {**beds.settling_physics(None), "restitution_mode": "tsuji", "dt_s": DT_S,
-           "particles": {"file": str(bed_file)}, "walls": beds.box_walls(box, "al6061")}
-    sim = Simulation.from_dict(raw)
-    sim.step(200)
-    started = time.perf_counter()
-    sim.step(steps)
-    return sim.n_particles * steps / (time.perf_counter() - started)
+    result = run_bench(threads=threads, steps=steps, bed_file=str(bed_file),
+                       restitution_mode="tsuji")
+    return result["particle_steps_per_s"]
 
 
 # ------------------------------------------------------------------------------------ main
@@ -206,7 +202,8 @@ def main(argv=None) -> int:
     parser.add_argument("--particles", type=int, default=20_000)
     parser.add_argument("--bed", type=Path, help="settled bed npz for bench")
     parser.add_argument("--steps", type=int, default=2000)
-    parser.add_argument("--np", type=int, default=1, dest="np_", help="LIGGGHTS MPI ranks")
+    parser.add_argument("--np", type=int, default=1, dest="np_",
+                        help="LIGGGHTS MPI ranks and our numba threads")
     parser.add_argument("--tile", type=int, default=1,
                         help="bench on this many copies of the bed side by side along x")
     args = parser.parse_args(argv)
@@ -227,9 +224,11 @@ def main(argv=None) -> int:
             parser.error("bench needs --bed FILE.npz (or run 'all')")
         if args.tile > 1:
             bed_file = tile_bed(bed_file, args.tile)
-        rows.append((f"particle-steps/s ({args.steps} steps, LIGGGHTS -np {args.np_})",
-                     bench_ours(bed_file, args.steps),
-                     bench_liggghts(bed_file, args.steps, args.np_), ""))
+        load = os.getloadavg()[0]
+        ours = bench_ours(bed_file, args.steps, args.np_)
+        theirs = bench_liggghts(bed_file, args.steps, args.np_)
+        rows.append((f"particle-steps/s, {args.steps} steps, {args.np_} thread(s)/rank(s)",
+                     ours, theirs, f"load {load:.1f} -> {os.getloadavg()[0]:.1f}"))
     print(f"{'quantity':<52} {'ours':>14} {'LIGGGHTS':>14} {'diff':>8}  target")
     for name, ours, theirs, target in rows:
         diff = (ours - theirs) / theirs * 100
