@@ -38,6 +38,10 @@ STATUS_COLOURS = np.array(
 
 _GREY = (170, 170, 180)
 
+#: Chunks cut by size only, not by wall-clock ticks (Rerun's default flushes every 0.2 s, so a
+#: loaded machine gave 173 to 493 chunks and 2.5-3.5 MB for the same content).
+FILE_BATCHER = rr.ChunkBatcherConfig(flush_tick=3600.0, flush_num_bytes=8 * 2**20)
+
 
 def _xyzw(quaternion_wxyz: np.ndarray) -> np.ndarray:
     """MuJoCo's (w, x, y, z) quaternion as Rerun's (x, y, z, w)."""
@@ -109,7 +113,7 @@ class Recorder:
         self._rng = np.random.default_rng(seed)
         self._phase: str | None = None
         self._series_named: set[str] = set()
-        self.rec = rr.RecordingStream(application_id)
+        self.rec = rr.RecordingStream(application_id, batcher_config=FILE_BATCHER)
         self.rec.save(self.path, default_blueprint=self._blueprint(plot_groups))
         self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self.paths = body_paths(model) if model is not None else ["world"]
