@@ -6,8 +6,8 @@ exercises:
 
 * ``drop_restitution`` (eq. 4.30, §4.3.1.5): one sphere of the scenario's first particle
   material dropped on a plane of its first wall material from ``drop_height_m``; the sphere
-  starts 10 µm above the plate with ``√(2 g h)`` and the time step is 1/50 of the Hertz contact
-  time, as ``dem.experiments.drop_test``.
+  starts 10 µm above the plate with ``√(2 g h)`` as in ``dem.experiments.drop_test``, with a
+  time step of 1/50 of the Hertz contact time (:data:`RESOLUTION`).
 * ``pair_restitution``: two such spheres meeting head on at relative speed ``speed_mps`` in
   zero gravity (the particle–particle impact, where cohesion acts: it is particle–particle only).
 * ``rolling_distance``: a sphere rolling without slip at ``speed_mps`` on the plane; distance
@@ -31,6 +31,7 @@ depend on the seed (the diagnosis checks this and uses the numerical floor of
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import json
@@ -42,16 +43,34 @@ from dem.errors import InputError
 from dem.experiments import hertz_contact_time_s, rebound_restitution
 
 TWIN_FLOOR = {
-    "drop_restitution": 0.002,   # COR realised by the exact mode vs input: within 1 % of ~0.6
+    # COR: the exact mode realises the input within ~0.3 % of 0.6 (halving the step: 1e-4)
+    "drop_restitution": 0.002,
     "pair_restitution": 0.002,
-    "rolling_distance": 1e-6,    # m; the step is 6e-5 s at 0.1 m/s
+    "rolling_distance": 3e-6,    # m: halving the step moves a 0.1 m/s, 50 ms roll by 3e-6 m
     "collection_ratio": 0.0,  # seeded: the seed-to-seed scatter is measured
 }
 """One-sigma numerical floor of each deterministic probe (same unit as the observable)."""
 
-TRACK_DT_S = 1e-4
+RESOLUTION = {"steps_per_contact": 50.0, "track_dt_s": 1e-4, "rolling_dt_factor": 0.4}
+"""Time resolution of the probes: steps per Hertz contact time (impacts), the free-flight step
+(s), and the rolling probe's fraction of the Rayleigh step."""
+TRACK_DT_S = RESOLUTION["track_dt_s"]
 _CACHE: dict[str, object] = {}
 _CACHE_LIMIT = 20000
+
+
+@contextlib.contextmanager
+def refined(factor: float):
+    """Run the probes `factor` times finer in time inside the block (the selftest writes its
+    synthetic truth so, rather than with the very discretisation it then fits)."""
+    saved = dict(RESOLUTION)
+    RESOLUTION.update(steps_per_contact=saved["steps_per_contact"] * factor,
+                      track_dt_s=saved["track_dt_s"] / factor,
+                      rolling_dt_factor=max(saved["rolling_dt_factor"] / factor, 0.2))
+    try:
+        yield
+    finally:
+        RESOLUTION.update(saved)
 
 
 def dem_block(raw: dict) -> dict:
@@ -119,8 +138,9 @@ def drop_restitution(raw: dict, drop_height_m: float) -> float:
     radius = _radius(block)
     g = _gravity(block)
     speed = math.sqrt(2.0 * g * drop_height_m)
-    dt = hertz_contact_time_s(_mass(block, particle, radius), radius,
-                              _e_eff(block, particle, wall), speed) / 50.0
+    contact_s = hertz_contact_time_s(_mass(block, particle, radius), radius,
+                                     _e_eff(block, particle, wall), speed)
+    dt = contact_s / RESOLUTION["steps_per_contact"]
     gap = 1e-5
     probe = _probe_block(
         block, [{"material": particle, "radius_m": radius, "position_m": [0, 0, radius + gap],
@@ -133,7 +153,7 @@ def drop_restitution(raw: dict, drop_height_m: float) -> float:
 
         sim = Simulation.from_dict(probe)
         z, vz = [radius + gap], [-speed]
-        limit = int(4 * gap / speed / dt + 40 * 50)
+        limit = int(4 * gap / speed / dt + 40 * RESOLUTION["steps_per_contact"])
         for _ in range(limit):
             sim.step(1)
             z.append(float(sim.state.position_m[0, 2]))
@@ -153,8 +173,9 @@ def pair_restitution(raw: dict, speed_mps: float) -> float:
     particle, _ = _materials(block)
     radius = _radius(block)
     m_eff = 0.5 * _mass(block, particle, radius)
-    dt = hertz_contact_time_s(m_eff, 0.5 * radius, _e_eff(block, particle, particle),
-                              speed_mps) / 50.0
+    contact_s = hertz_contact_time_s(m_eff, 0.5 * radius, _e_eff(block, particle, particle),
+                                     speed_mps)
+    dt = contact_s / RESOLUTION["steps_per_contact"]
     gap = 1e-5
     half = 0.5 * speed_mps
     probe = _probe_block(
@@ -167,7 +188,7 @@ def pair_restitution(raw: dict, speed_mps: float) -> float:
         from dem.simulation import Simulation
 
         sim = Simulation.from_dict(probe)
-        limit = int(2 * gap / speed_mps / dt + 40 * 50)
+        limit = int(2 * gap / speed_mps / dt + 40 * RESOLUTION["steps_per_contact"])
         for _ in range(limit):
             sim.step(1)
             x = sim.state.position_m[:, 0]
@@ -197,7 +218,7 @@ def rolling_distance(raw: dict, speed_mps: float, duration_s: float) -> float:
                  "angular_velocity_radps": [0, speed_mps / radius, 0]}],
         [{"type": "plane", "point_m": [0, 0, 0], "normal": [0, 0, 1], "material": wall}],
         raw_gravity(block), "auto")
-    probe["dt_factor"] = 0.4
+    probe["dt_factor"] = RESOLUTION["rolling_dt_factor"]
 
     def run():
         from dem.simulation import Simulation
@@ -242,7 +263,7 @@ def fly(raw: dict, position_m, velocity_mps, times_s, diameter_m) -> list[np.nda
     Args:
         raw: scenario mapping (its dem block gives the material, gravity and effects).
         position_m, velocity_mps: per particle float64[3] initial state.
-        times_s: per particle float64[n_k] sample times, s, multiples of TRACK_DT_S.
+        times_s: per particle float64[n_k] sample times, s, multiples of the flight step.
         diameter_m: per particle diameter, m (NaN: the scenario's particle size).
     """
     block = copy.deepcopy(dem_block(raw))
@@ -250,19 +271,20 @@ def fly(raw: dict, position_m, velocity_mps, times_s, diameter_m) -> list[np.nda
     mat = block["materials"][particle]
     default_radius = _radius(block)
     radii = [float(d) / 2 if math.isfinite(d) else default_radius for d in diameter_m]
-    # Rayleigh step ∝ R √(ρ/G): lower E until dt = TRACK_DT_S is 0.4 of it (no contacts here).
+    # Rayleigh step ∝ R √(ρ/G): lower E until the flight step is 0.4 of it (no contacts here).
+    dt = RESOLUTION["track_dt_s"]
     density = float(mat["density_kgm3"])
     nu = float(mat["poisson_ratio"])
     factor = 0.1631 * nu + 0.8766
-    shear = density * (math.pi * min(radii) / (factor * TRACK_DT_S / 0.4)) ** 2
+    shear = density * (math.pi * min(radii) / (factor * dt / 0.4)) ** 2
     mat["youngs_modulus_Pa"] = min(float(mat["youngs_modulus_Pa"]), 0.5 * shear * 2 * (1 + nu))
     spacing = 0.1 + 4 * max(radii)
     particles = [{"material": particle, "radius_m": radii[k],
                   "position_m": [float(x[0]), float(x[1]) + spacing * k, float(x[2])],
                   "velocity_mps": [float(c) for c in v]}
                  for k, (x, v) in enumerate(zip(position_m, velocity_mps))]
-    probe = _probe_block(block, particles, [], raw_gravity(block), TRACK_DT_S)
-    samples = [np.rint(np.asarray(t) / TRACK_DT_S).astype(int) for t in times_s]
+    probe = _probe_block(block, particles, [], raw_gravity(block), dt)
+    samples = [np.rint(np.asarray(t) / dt).astype(int) for t in times_s]
 
     def run():
         from dem.simulation import Simulation

@@ -6,7 +6,9 @@ constant horizontal force of 0.3-1 m/s² per unit mass on flying grains, written
 gravity in the DEM: drag cannot produce it, it acts across the velocity), and two effects at
 once (gas drag and cohesion). The twin runs with
 that truth to write a campaign of record folders, measurement noise is added, and the diagnosis
-runs blind with the nominal twin on the training records, then on the held-out ones.
+runs blind with the nominal twin on the training records, then on the held-out ones. The truth
+is computed with twice finer time steps than the diagnosis uses, so the fit does not meet its
+own discretisation in the data.
 
 The campaign (records/scenarios/gap_probe_ysz_dem.yaml for the grain, scoop_sample_chain_1g for
 the arm), noise one-sigma in brackets:
@@ -52,6 +54,8 @@ ROLL_SIGMA_M = 1e-5
 TRACK_SIGMA_M = 1e-5
 SIGNAL_SIGMA_MPS2 = 0.01
 SIGNAL_DT_S = 0.01
+TRUTH_REFINEMENT = 2.0
+"""The synthetic truth runs the probes with this many times finer time steps than the fit."""
 
 
 def campaign(holdout: bool) -> list[dict]:
@@ -174,12 +178,13 @@ def run_trial(kind: str, seed: int, workdir: Path) -> dict:
     rng = np.random.default_rng(seed)
     values, overrides = draw_truth(kind, rng)
     folders = {}
-    for holdout in (False, True):
-        for spec in campaign(holdout):
-            raw = _truth_raw(spec["scenario"], spec.get("conditions", {}), kind, values,
-                             overrides)
-            folders.setdefault(holdout, []).append(
-                write_record(workdir / f"trial{seed}" / spec["name"], spec, raw, rng))
+    with probes.refined(TRUTH_REFINEMENT):
+        for holdout in (False, True):
+            for spec in campaign(holdout):
+                raw = _truth_raw(spec["scenario"], spec.get("conditions", {}), kind, values,
+                                 overrides)
+                folders.setdefault(holdout, []).append(
+                    write_record(workdir / f"trial{seed}" / spec["name"], spec, raw, rng))
     train = [load_record(f) for f in folders[False]]
     held = [load_record(f) for f in folders[True]]
     result = diagnose(train, held, twin=Twin())
