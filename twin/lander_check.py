@@ -380,7 +380,7 @@ def plot(check: ContactCheck, footpads: list[str], png_path: str | Path,
             axis.axvspan(a, b, color="red", alpha=0.15, lw=0)
     utilisation = np.minimum(check.utilisation, 10.0)
     positive = utilisation > 0
-    axes[3].plot(t, np.where(positive, utilisation, np.nan))
+    axes[3].plot(t, np.where(positive, utilisation, np.nan), ".-", ms=2)
     axes[3].axhline(1.0, color="r", lw=0.8)
     if positive.any():  # millinewton tools against newton limits: a log axis shows both
         axes[3].set_yscale("log")
