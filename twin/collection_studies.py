@@ -1,0 +1,714 @@
+"""Dual-Rasp collection and retention studies of the dissertation (§4.3.2, tables 4.30–4.36).
+
+Every study is a ``kind: twin`` scenario on the Dual-Rasp arm model (cutters, ellipsoidal guide
+and collection cup coupled to the DEM) at one of three sizes, generated here from one template
+(:func:`collection_scenario`, ``python -m twin.collection_studies``):
+
+* **collection** (figures 4.42, 4.46): guide + cup without retention features at 1 g / 10000 RPM
+  and at Enceladus gravity (0.113 m/s²) / 2000 RPM;
+* **retention** (figures 4.47–4.55): the cup without features and with concepts 1–4
+  (labyrinth 1–3, grid) at 0.113 m/s² / 2000 RPM;
+* **free flow** (figures 4.39–4.45): cutters only (no guide, no cup), the §4.3.1.2 metrics of
+  the thrown grains and the share of the flow the guide's patch covers;
+* **speed** (table 4.36): YSZ and alumina (their measured particle–tool COR and friction, table
+  4.32) at 1 g with the grid cup of the tested prototype (figure 4.57), 10000 and 6000 RPM.
+
+Sizes (:data:`SIZES`): ``ci`` (under a minute on 2 cores), ``study`` (under an hour), ``full``
+(table 4.31: 187,500 grains of 1 mm in a 75 × 75 × 30 mm bed, E = 0.1 GPa, the 10 mm plunge).
+The smaller sizes coarse grain to 1.2 mm (resolution Γ = 3 mm tooth / 1.2 mm = 2.5, the lowest
+eq. 4.22 allows), shrink the bed to the cutters' footprint, replace the 5 s plunge by a fast
+approach that puts the teeth a few grains deep into the bed (a run-time shortcut, not in the
+dissertation), and soften the grains in proportion to the square of the cutter speed,
+E = 0.1 GPa × (RPM / 10000)²: the Hertz overlap of a grain struck by a tooth,
+δ/R ∝ (v²/E)^0.4, then equals that of the measured E at 10000 RPM (about 11 % at the 6.8 m/s
+tooth tip), and the time step grows as 1/RPM (the tooth turns the same angle per step).
+
+The cup interior is the cavity of ``dem.geometry.collection_cup`` (semi-ellipse, table 4.34).
+Measured per grain (:class:`CupTracker`, every :data:`TRACK_EVERY` MuJoCo steps):
+
+* *collected*: centre inside the cup cavity at the end; *collection* = collected / mobilised %,
+  mobilised = thrown: the centre rose more than a diameter above the initial bed top (table
+  4.36 relates the collected mass to the material the cutters remove; twin.twin_run's
+  "moved a diameter" would also count the grains slumping at the free edges of the small bed);
+* *entered*: inside the cavity at any tracked instant; *retention* = collected-and-entered /
+  entered %. The cutters stop (``spin_s``) well before the end (``duration_s``), so every grain
+  has had time to bounce out again: retention is what stays after the flow has ended, without an
+  added disturbance;
+* accounting at the end: every grain is exactly one of collected, in flight (mobilised, no
+  contact, not in the cup), lost (left the domain, or mobilised and resting outside the cup) or
+  in bed (never mobilised; a loose 1 % g bed has contact-free grains too);
+  ``classified_once`` counts the grains in exactly one class (must equal the total).
+
+Free flow (:func:`free_flow_figures`): at every tracked instant, the mobilised grains in flight
+between :data:`SOURCE_SHELL_M` from the rasp focus (the tooth-tip gap, ``rasp_focus_site``) are
+pooled; their speed, elevation and azimuth (``dem.metrics``, forward = −x, from the cutters
+towards the guide) give the §4.3.1.2 statistics and filling bands. The guide's share is found by
+casting each pooled velocity as a straight ray from the focus at the guide mesh (its sampling
+pose): *intercepted* (hits the guide), *near the inlet* (hits it closer to the cup inlet than to
+the focus), and the plane shares of figures 4.40/4.41/4.44/4.45: the share of the elevation
+angles inside the guide's elevation span in the symmetry plane, of the azimuth angles inside its
+azimuth span at the flow's median elevation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from dem.schema import load
+from twin.studies import SCENARIO_DIR
+
+GRAVITIES = {"1g": 9.81, "0p01g": 0.113}
+"""Gravity label -> |g| (m/s²): Earth and Enceladus (table 4.30)."""
+
+PARTICLE_MATERIALS = {"ysz": (0.6424, 0.154), "alumina": (0.6137, 0.2226)}
+"""Particle–tool (Al 6061-T6) restitution and static friction (tables 4.29, 4.32)."""
+
+RETENTIONS = ("none", "labyrinth1", "labyrinth2", "labyrinth3", "grid")
+"""Cup variants: no feature and concepts 1–4 (§4.3.2); each has its scene in the arm model."""
+
+RETENTION_GAIN_PCT = {"labyrinth1": (60.0, 60.0), "labyrinth2": (60.0, 65.0),
+                      "labyrinth3": (60.0, 65.0), "grid": (130.0, 130.0)}
+"""Dissertation's retention gain over the plain cup, % (§4.3.2: "about 60 %", "60-65 %",
+"130 %")."""
+
+TEETH_LOWEST_Z_M = -1.1262
+"""World height of the lowest tooth tip of the arm's home pose at zero plunge (MJCF)."""
+BED_CENTRE_XY_M = (1.692, 0.0)
+"""Bed centre under the cutters' free ends, which cut first (the cutters span x 1.686–1.718 m,
+y ±13.4 mm at home; inclined 30°, the lowest 6 mm of axis length reach 3 mm into the bed)."""
+
+BED_CLEARANCE_M = 0.0015
+"""Nominal bed top below the lowest tooth at zero plunge (no tooth starts inside a grain)."""
+
+CUP = {"length_m": 0.061, "width_m": 0.095, "height_m": 0.037, "wall_thickness_m": 0.001}
+"""Collection cup of table 4.34 (dem.geometry.collection_cup defaults)."""
+
+TRACK_EVERY = 10
+"""MuJoCo steps (2 ms) between two cup-membership checks of :class:`CupTracker`."""
+
+APPROACH_SPEED_MPS = 0.1
+"""Plunge speed of the fast approach (run-time shortcut of the ci and study sizes)."""
+PLUNGE_SPEED_MPS = 0.002
+"""Table 4.30: plunge at 2 mm/s, 10 mm."""
+
+
+@dataclass(frozen=True)
+class CollectionSize:
+    """Size parameters of a Dual-Rasp study (module docstring)."""
+
+    radius_m: float
+    bed_length_m: float
+    bed_width_m: float
+    bed_depth_m: float
+    approach_m: float
+    soften: bool
+    dt_10000rpm_s: float
+    spin_s: dict
+    duration_s: dict
+    element_size_m: float
+    note: str
+
+
+SIZES = {
+    "ci": CollectionSize(
+        radius_m=0.0006, bed_length_m=0.030, bed_width_m=0.032, bed_depth_m=0.005,
+        approach_m=0.0045, soften=True, dt_10000rpm_s=2.5e-6,
+        spin_s={"1g": 0.12, "0p01g": 0.25}, duration_s={"1g": 0.18, "0p01g": 0.55},
+        element_size_m=0.004,
+        note="1.2 mm grains (Γ = 2.5), E = 0.1 GPa × (RPM/10000)², a 30 × 32 × 5 mm bed, "
+             "teeth 3 mm deep by a fast approach; 4 mm guide and cup elements"),
+    "study": CollectionSize(
+        radius_m=0.0005, bed_length_m=0.050, bed_width_m=0.045, bed_depth_m=0.008,
+        approach_m=0.0055, soften=True, dt_10000rpm_s=2.0e-6,
+        spin_s={"1g": 0.5, "0p01g": 1.0}, duration_s={"1g": 0.7, "0p01g": 2.0},
+        element_size_m=0.002,
+        note="1 mm grains (table 4.31, Γ = 3), E = 0.1 GPa × (RPM/10000)², a 50 × 45 × 8 mm "
+             "bed, teeth 4 mm deep by a fast approach; 2 mm guide and cup elements"),
+    "full": CollectionSize(
+        radius_m=0.0005, bed_length_m=0.075, bed_width_m=0.075, bed_depth_m=0.030,
+        approach_m=0.0015, soften=False, dt_10000rpm_s=2.0e-6,
+        spin_s={"1g": 5.0, "0p01g": 5.0}, duration_s={"1g": 5.5, "0p01g": 7.0},
+        element_size_m=0.001,
+        note="table 4.31: 187,500 grains of 1 mm in 75 × 75 × 30 mm, E = 0.1 GPa; table 4.30: "
+             "the 10 mm plunge at 2 mm/s from the bed surface; 1 mm elements (tables 4.30-4.34)"),
+}
+
+
+def youngs_modulus_Pa(size: CollectionSize, speed_rpm: float) -> float:
+    """Particle E: table 4.31's 0.1 GPa, softened as (RPM/10000)² at the smaller sizes."""
+    return 1.0e8 * ((speed_rpm / 10000.0) ** 2 if size.soften else 1.0)
+
+
+def dem_dt_s(size: CollectionSize, speed_rpm: float) -> float:
+    """DEM step: the 10000 RPM step, times 10000/RPM where E is softened (same tooth angle)."""
+    return size.dt_10000rpm_s * (10000.0 / speed_rpm if size.soften else 1.0)
+
+
+def file_name(study: str, size: str, **case) -> str:
+    """Library file of a study case, e.g. ``dual_rasp_retention_grid_ci.yaml``."""
+    label = {"collection": "{gravity}_{rpm}rpm", "retention": "{retention}",
+             "free_flow": "{gravity}_{rpm}rpm", "speed": "{material}_{rpm}rpm"}[study]
+    return f"dual_rasp_{study}_{label.format(**case)}_{size}.yaml"
+
+
+def collection_scenario(size: str, gravity: str, speed_rpm: int, retention: str | None = "none",
+                        material: str = "ysz", name: str = "", reference: str = "") -> dict:
+    """The complete ``kind: twin`` scenario of one case (``retention=None``: cutters only).
+
+    Args:
+        size: key of :data:`SIZES`.
+        gravity: key of :data:`GRAVITIES`.
+        speed_rpm: cutter speed (table 4.30: 10000 at 1 g, 2000 at Enceladus).
+        retention: cup variant of :data:`RETENTIONS`, or None for the free flow (no guide, cup).
+        material: key of :data:`PARTICLE_MATERIALS`.
+    """
+    s = SIZES[size]
+    g = GRAVITIES[gravity]
+    e_pt, mu_pt = PARTICLE_MATERIALS[material]
+    # nominal bed top BED_CLEARANCE_M below the teeth at zero plunge (a loosely settled bed
+    # stands up to a grain higher); the approach then puts them approach_m - clearance deep
+    floor_z = TEETH_LOWEST_Z_M - BED_CLEARANCE_M - s.bed_depth_m
+    settle_scale = math.sqrt(9.81 / g)  # pouring and settling times grow as 1/sqrt(g)
+    spin_s, duration_s = s.spin_s[gravity], s.duration_s[gravity]
+    approach_s = s.approach_m / APPROACH_SPEED_MPS
+    plunge_m = round(min(0.010, PLUNGE_SPEED_MPS * (spin_s - approach_s)), 6)
+    dem = {
+        "gravity_mps2": [0.0, 0.0, -g],
+        "dt_s": dem_dt_s(s, speed_rpm),
+        "restitution_mode": "exact",
+        "materials": {
+            material: {"youngs_modulus_Pa": youngs_modulus_Pa(s, speed_rpm),
+                       "poisson_ratio": 0.35, "density_kgm3": 3000.0},            # table 4.31
+            "al6061": {"youngs_modulus_Pa": 6.89e10, "poisson_ratio": 0.33,
+                       "density_kgm3": 2700.0}},                                   # table 4.30
+        "pairs": [                                                                 # table 4.32
+            {"materials": [material, material], "restitution": 0.5, "static_friction": 0.5,
+             "rolling_friction": 0.005},
+            {"materials": [material, "al6061"], "restitution": e_pt,
+             "static_friction": mu_pt, "rolling_friction": 0.005}],
+        "particles": {"bed": {
+            "length_m": s.bed_length_m, "width_m": s.bed_width_m, "height_m": s.bed_depth_m,
+            "radius_m": s.radius_m, "material": material, "wall_material": "al6061",
+            "origin_m": [*BED_CENTRE_XY_M, round(floor_z, 6)], "seed": 0,
+            # settled at the scenario's gravity (dem.beds); the column falls in ~0.3 s at
+            # 0.113 m/s^2, and rattlers at 1 % g come to rest only slowly: capped at 0.6 s
+            "settle_speed_mps": round(0.005 / settle_scale, 6),
+            "max_settle_s": min(0.6, round(0.3 * settle_scale, 3))}},
+        # the terrain under the bed; no side walls (they would stand in the flow)
+        "walls": [{"type": "plane", "name": "terrain", "point_m": [0.0, 0.0, round(floor_z, 6)],
+                   "normal": [0.0, 0.0, 1.0], "material": "al6061"}],
+        # grains leaving the box around the head are lost (frozen, still counted)
+        "domain": {"min_m": [1.45, -0.12, round(floor_z - 0.005, 6)],
+                   "max_m": [1.85, 0.12, -0.90]},
+    }
+    motions = [
+        {"type": "spin", "name": "spin", "joint": "cutter_left", "counter_joint": "cutter_right",
+         "speed_rpm": speed_rpm, "duration_s": spin_s, "ramp_s": 0.01, "start_s": 0.0},
+    ]
+    if s.approach_m > 0:
+        motions.append({"type": "translate", "name": "approach", "joint": "plunge",
+                        "distance_m": s.approach_m, "speed_mps": APPROACH_SPEED_MPS,
+                        "ramp_s": 0.005, "start_s": 0.0})
+    motions.append({"type": "translate", "name": "plunge", "joint": "plunge",
+                    "distance_m": plunge_m, "speed_mps": PLUNGE_SPEED_MPS, "ramp_s": 0.01,
+                    **({} if s.approach_m > 0 else {"start_s": 0.0})})
+    bodies = [{"mesh": f"cutter_{side}", "body": f"cutter_{side}_link",
+               "site": f"cutter_{side}_mesh_site", "part": "dual_rasp_cutter",
+               "material": "al6061"} for side in ("left", "right")]
+    scene = "models/dual_rasp_arm/scene.xml"
+    volumes = {}
+    if retention is not None:
+        if retention != "none":
+            scene = f"models/dual_rasp_arm/scene_{retention}.xml"
+        bodies += [
+            {"mesh": "guide", "body": "guide_link", "site": "guide_mesh_site",
+             "part": "ellipsoidal_guide", "params": {"element_size_m": s.element_size_m},
+             "material": "al6061"},
+            {"mesh": "cup", "body": "cup_link", "site": "cup_mesh_site",
+             "part": "collection_cup",
+             "params": {"retention": retention, "element_size_m": s.element_size_m},
+             "material": "al6061"}]
+        t = CUP["wall_thickness_m"]
+        half = CUP["width_m"] / 2 - t
+        volumes = {"cup": {"mesh": "cup", "min_m": [-half, t, t],
+                           "max_m": [half, CUP["length_m"] - t, CUP["height_m"]]}}
+    twin = {
+        "model": {"file": scene, "keyframe": "home"},
+        "duration_s": duration_s,
+        "motions": motions,
+        "hold_joints": ["shoulder_yaw_joint", "shoulder_pitch_joint", "guide_crank_joint",
+                        "door_joint"],
+        "coupling": {"servo_frequency_hz": 200.0, "record_every": 10, "bodies": bodies},
+        "volumes": volumes,
+        **({"collection_volume": "cup"} if volumes else {}),
+        "particle_frames": 40,
+    }
+    return {"kind": "twin", "name": name, "description": "", "reference": reference,
+            "dem": dem, "twin": twin}
+
+
+def _case(study: str, size: str, **case) -> dict:
+    """One library scenario of `study` with its name, description and reference."""
+    s = SIZES[size]
+    name = Path(file_name(study, size, **case)).stem
+    gravity = case.get("gravity", "1g" if study == "speed" else "0p01g")
+    rpm = case.get("rpm", 2000)
+    what = {
+        "collection": ("Dual-Rasp collection with the ellipsoidal guide and the plain cup",
+                       "§4.3.2, figures 4.42 (1 g) / 4.46 (1 % g), tables 4.30-4.34"),
+        "retention": (f"Dual-Rasp collection into the cup with retention {case.get('retention')}",
+                      "§4.3.2, figures 4.47-4.55: retention gain over the plain cup about "
+                      "+60 % (concept 1), +60-65 % (2, 3), +130 % (grid)"),
+        "free_flow": ("Dual-Rasp free flow (cutters only, no guide or cup)",
+                      "§4.3.2, figures 4.39-4.41 (1 g) / 4.43-4.45 (1 % g): guide intercepts up "
+                      "to 37 % in elevation, 50 % in azimuth, 25-35 % near the cup inlet"),
+        "speed": (f"Dual-Rasp collection of loose {case.get('material')} spheres into the grid "
+                  "cup at 1 g", "§4.3.2, table 4.36: YSZ collection 1-4 %, better at lower "
+                  "speed"),
+    }[study]
+    raw = collection_scenario(size, gravity, rpm,
+                              None if study == "free_flow" else case.get("retention", "grid"
+                                                                         if study == "speed"
+                                                                         else "none"),
+                              case.get("material", "ysz"), name, what[1])
+    raw["description"] = (f"{what[0]} at {GRAVITIES[gravity]} m/s^2 and {rpm} RPM; {size} "
+                          f"size: {s.note}. Generated by twin/collection_studies.py.")
+    return raw
+
+
+CASES = {
+    "collection": [{"gravity": "1g", "rpm": 10000}, {"gravity": "0p01g", "rpm": 2000}],
+    "retention": [{"retention": r} for r in RETENTIONS],
+    "free_flow": [{"gravity": "1g", "rpm": 10000}, {"gravity": "0p01g", "rpm": 2000}],
+    "speed": [{"material": m, "rpm": rpm} for m in PARTICLE_MATERIALS for rpm in (10000, 6000)],
+}
+"""Cases of every study (``retention_none`` is the same run as ``collection_0p01g``'s cup at
+the 0.01 g row, kept under both names so each study is complete on its own)."""
+
+GENERATED = {file_name(study, size, **case): (study, size, case)
+             for study, cases in CASES.items() for case in cases for size in SIZES}
+"""Library files written by :func:`write_scenarios` -> (study, size, case)."""
+
+
+def scenario(file: str) -> dict:
+    """The generated scenario mapping of library file `file`."""
+    study, size, case = GENERATED[file]
+    return _case(study, size, **case)
+
+
+# ------------------------------------------------------------------------------------ running
+
+
+def cup_cavity(local_m: np.ndarray) -> np.ndarray:
+    """Mask of points (cup frame, ``[n, 3]`` m) inside the cup's cavity (table 4.34 cup)."""
+    t = CUP["wall_thickness_m"]
+    a_in, b_in = CUP["width_m"] / 2 - t, CUP["length_m"] - 2 * t
+    x, y, z = local_m[:, 0], local_m[:, 1], local_m[:, 2]
+    return ((z >= t) & (z <= CUP["height_m"]) & (y >= t)
+            & ((x / a_in) ** 2 + ((y - t) / b_in) ** 2 <= 1.0))
+
+
+class GrainTracker:
+    """Wraps ``Coupler.step`` of a ``TwinRun`` to update, every :data:`TRACK_EVERY` MuJoCo
+    steps, each grain's highest centre (``max_z_m``) and, with a cup, which grains are inside
+    its cavity (``inside`` now, ``entered`` at any check)."""
+
+    def __init__(self, run):
+        self.run = run
+        names = run.coupler.mesh_names
+        self.mesh = names.index("cup") if "cup" in names else None
+        state = run.sim.state
+        self.start_position_m = state.position_m.copy()
+        self.max_z_m = state.position_m[:, 2].copy()
+        self.entered = np.zeros(state.n, bool)
+        self.inside = np.zeros(state.n, bool)
+        self.history: list[tuple[float, int, int]] = []  # (t, inside, entered so far)
+        self._steps = 0
+        self._step = run.coupler.step
+        run.coupler.step = self.step
+
+    def step(self) -> None:
+        self._step()
+        self._steps += 1
+        if self._steps % TRACK_EVERY == 0:
+            self.update()
+
+    def update(self) -> None:
+        """Refresh the tracked quantities from the current particle and cup poses."""
+        import mujoco
+
+        position_m = self.run.sim.state.position_m
+        np.maximum(self.max_z_m, position_m[:, 2], out=self.max_z_m)
+        if self.mesh is None:
+            return
+        position, quaternion, _, _ = self.run.coupler.frames()
+        rotation = np.zeros(9)
+        mujoco.mju_quat2Mat(rotation, quaternion[self.mesh])
+        local = (position_m - position[self.mesh]) @ rotation.reshape(3, 3)
+        self.inside = cup_cavity(local)
+        self.entered |= self.inside
+        self.history.append((round(float(self.run.data.time), 6), int(self.inside.sum()),
+                             int(self.entered.sum())))
+
+    def mobilised(self) -> np.ndarray:
+        """Grains thrown: their centre rose more than a diameter above the initial bed top
+        (grains slumping at the bed's free edges are not)."""
+        radius_m = self.run.sim.state.radius_m
+        return self.max_z_m > self.start_position_m[:, 2].max() + 2 * radius_m
+
+
+def accounting(run, tracker: GrainTracker) -> dict[str, int]:
+    """Every grain in exactly one class at the end (module docstring): counts per class."""
+    from dem.status import IN_FLIGHT, OUT_OF_DOMAIN
+
+    state = run.sim.state
+    inside = tracker.inside
+    moved = tracker.mobilised()
+    out = (state.status == OUT_OF_DOMAIN) & ~inside
+    flying = (state.status == IN_FLIGHT) & moved & ~inside & ~out
+    lost = out | (moved & ~flying & ~inside)
+    in_bed = ~moved & ~inside & ~out
+    classes = np.stack([inside, flying, lost, in_bed])
+    return {"collected": int(inside.sum()), "in_flight": int(flying.sum()),
+            "lost": int(lost.sum()), "in_bed": int(in_bed.sum()), "total": int(state.n),
+            "mobilised": int(moved.sum()), "out_of_domain": int(out.sum()),
+            "classified_once": int((classes.sum(axis=0) == 1).sum())}
+
+
+def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None) -> dict:
+    """Run a generated scenario mapping with the bed seeded by `seed`; the runner's results plus
+    the study figures (collection, retention, accounting; free flow: flow metrics)."""
+    from twin.twin_config import TwinConfig
+    from twin.twin_run import TwinRun
+
+    raw = {**raw, "dem": {**raw["dem"], "particles": {"bed": {**raw["dem"]["particles"]["bed"],
+                                                               "seed": int(seed)}}}}
+    config = load(TwinConfig, raw["twin"], "twin")
+    run = TwinRun(config, raw["dem"], seed=seed)
+    tracker = (GrainTracker if "cup" in run.coupler.mesh_names else FlowSampler)(run)
+    results = run.run(out_dir)
+    tracker.update()
+    if tracker.mesh is None:
+        return {**results, **free_flow_figures(run, tracker)}
+    counts = accounting(run, tracker)
+    entered = int(tracker.entered.sum())
+    kept = int((tracker.entered & tracker.inside).sum())
+    figures = {
+        "accounting": counts,
+        "entered_particles": entered,
+        "collection_pct": round(100.0 * counts["collected"] / max(counts["mobilised"], 1), 4),
+        "entered_pct": round(100.0 * entered / max(counts["mobilised"], 1), 4),
+        "retained_pct": round(100.0 * kept / max(entered, 1), 4),
+        "cup_history": tracker.history,
+    }
+    return {**results, **figures}
+
+
+# ---------------------------------------------------------------------------- free flow
+
+
+SOURCE_SHELL_M = (0.010, 0.030)
+"""Distance from the rasp focus of the free-flow control volume: past the teeth (6.5 mm
+radius), before the guide's nearest point (30 mm)."""
+
+
+class FlowSampler(GrainTracker):
+    """A :class:`GrainTracker` that also pools the velocities of the thrown grains in flight in
+    the control shell (:data:`SOURCE_SHELL_M`) at every check."""
+
+    def __init__(self, run):
+        super().__init__(run)
+        self.focus_m = run.data.site("rasp_focus_site").xpos.copy()
+        self.samples: list[np.ndarray] = []
+
+    def update(self) -> None:
+        from dem.status import IN_FLIGHT
+
+        super().update()
+        state = self.run.sim.state
+        distance = np.linalg.norm(state.position_m - self.focus_m, axis=1)
+        chosen = ((state.status == IN_FLIGHT) & self.mobilised()
+                  & (distance >= SOURCE_SHELL_M[0]) & (distance <= SOURCE_SHELL_M[1]))
+        self.samples.append(state.velocity_mps[chosen].copy())
+
+
+def ray_hits(origin_m: np.ndarray, directions: np.ndarray, vertices_m: np.ndarray,
+             faces: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """Distance along each unit ray from `origin_m` to its first triangle hit (inf: none).
+
+    Möller–Trumbore over every triangle, `chunk` rays at a time.
+    Args: origin_m [3]; directions [n, 3] unit; vertices_m [V, 3]; faces [F, 3].
+    """
+    a, b, c = (vertices_m[faces[:, k]] for k in range(3))
+    e1, e2 = b - a, c - a
+    s = origin_m - a
+    q = np.cross(s, e1)
+    out = np.full(len(directions), np.inf)
+    for lo in range(0, len(directions), chunk):
+        d = directions[lo:lo + chunk, None, :]
+        p = np.cross(d, e2)
+        det = np.einsum("nfk,fk->nf", p, e1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / det
+            u = np.einsum("nfk,fk->nf", p, s) * inv
+            v = np.einsum("nk,fk->nf", d[:, 0], q) * inv
+            t = np.einsum("fk,fk->f", e2, q)[None, :] * inv
+        hit = (np.abs(det) > 1e-15) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+        out[lo:lo + chunk] = np.where(hit, t, np.inf).min(axis=1)
+    return out
+
+
+def guide_pose(run) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """World vertices of the guide mesh (4 mm elements), faces and the cup inlet point, from
+    the model's current pose (the guide needs not be coupled)."""
+    from dem import geometry
+
+    data = run.data
+    mesh = geometry.build("ellipsoidal_guide", {"element_size_m": 0.004})
+    site = data.site("guide_mesh_site")
+    vertices = mesh.vertices @ site.xmat.reshape(3, 3).T + site.xpos
+    return vertices, np.asarray(mesh.faces), data.site("cup_inlet_site").xpos.copy()
+
+
+def free_flow_figures(run, sampler: "FlowSampler") -> dict:
+    """Free-flow metrics (§4.3.1.2) of the thrown grains and the guide's share of them."""
+    from dem.metrics import dispersion_angles_deg, flow_metrics
+
+    forward, up = (-1.0, 0.0, 0.0), (0.0, 0.0, 1.0)
+    velocity = np.concatenate(sampler.samples) if sampler.samples else np.zeros((0, 3))
+    metrics = flow_metrics(np.zeros_like(velocity), velocity, None, forward, up)
+    figures = {"flow": {name: {"count": m.count, "mean": m.mean, "p25": m.p25, "p50": m.p50,
+                               "p75": m.p75,
+                               "bands": {str(k): list(v) for k, v in m.bands.items()}}
+                        for name, m in metrics.items()},
+               "flow_samples": int(len(velocity)),
+               "mobilised": int(sampler.mobilised().sum())}
+    if len(velocity) == 0:
+        return figures
+    vertices, faces, inlet = guide_pose(run)
+    focus = sampler.focus_m
+    speed = np.linalg.norm(velocity, axis=1)
+    directions = velocity / np.maximum(speed, 1e-12)[:, None]
+    distance = ray_hits(focus, directions, vertices, faces)
+    hit = np.isfinite(distance)
+    point = focus + directions * np.where(hit, distance, 0.0)[:, None]
+    near = hit & (np.linalg.norm(point - inlet, axis=1) < np.linalg.norm(point - focus, axis=1))
+    elevation, azimuth = dispersion_angles_deg(velocity, forward, up)
+    v_el, v_az = dispersion_angles_deg(vertices - focus, forward, up)
+    plane = np.abs(vertices[:, 1] - focus[1]) < 0.005
+    at_median = np.abs(v_el - np.median(elevation)) < 5.0
+    el_span = (float(v_el[plane].min()), float(v_el[plane].max()))
+    az_span = ((float(v_az[at_median].min()), float(v_az[at_median].max()))
+               if at_median.any() else (0.0, 0.0))
+    figures["guide"] = {
+        "intercepted_pct": round(100.0 * hit.mean(), 3),
+        "near_inlet_pct": round(100.0 * near.mean(), 3),
+        "elevation_span_deg": el_span, "azimuth_span_deg": az_span,
+        "elevation_plane_pct": round(100.0 * float(np.mean(
+            (elevation >= el_span[0]) & (elevation <= el_span[1]))), 3),
+        "azimuth_plane_pct": round(100.0 * float(np.mean(
+            (azimuth >= az_span[0]) & (azimuth <= az_span[1]))), 3),
+    }
+    return figures
+
+
+# --------------------------------------------------------------------- regression, reports
+
+CI_STUDIES = {
+    "dual_rasp_collection_1g": file_name("collection", "ci", gravity="1g", rpm=10000),
+    "dual_rasp_retention_none": file_name("retention", "ci", retention="none"),
+    "dual_rasp_retention_grid": file_name("retention", "ci", retention="grid"),
+}
+"""Studies ``twin regress`` runs: name -> ci scenario file in ``scenarios/`` (about 3 min on 2
+cores together; retention_none is also the 1 % g collection case)."""
+
+
+def run_ci_study(name: str, seed: int = 0, overrides: list[str] = (),
+                 out_dir: str | Path | None = None) -> dict:
+    """Run ci study `name` from its library file with the bed seeded by `seed` and
+    ``--set``-style `overrides`."""
+    from twin.scenario import load_raw
+
+    raw = load_raw(SCENARIO_DIR / CI_STUDIES[name], list(overrides))
+    return run_case(raw, seed, out_dir)
+
+
+def regression_figures(results: dict) -> dict[str, float]:
+    """The figures ``twin regress`` guards (%), and the grains that entered the cup (the
+    ``sample_particles`` whose size sets the tolerance floor)."""
+    return {"collection_pct": results["collection_pct"],
+            "retained_pct": results["retained_pct"],
+            "entered_pct": results["entered_pct"],
+            "sample_particles": float(results["entered_particles"])}
+
+
+def study_cases(study: str, size: str) -> dict[str, str]:
+    """Case label -> library file of every case of `study` at `size`."""
+    return {Path(file_name(study, size, **case)).stem.removeprefix(f"dual_rasp_{study}_")
+            .removesuffix(f"_{size}"): file_name(study, size, **case)
+            for case in CASES[study]}
+
+
+def pooled(runs: list[dict]) -> dict:
+    """Figures of one case over several seeds: grain counts summed, percentages of the sums."""
+    acc = {k: sum(r["accounting"][k] for r in runs) for k in runs[0]["accounting"]}
+    entered = sum(r["entered_particles"] for r in runs)
+    kept = sum(round(r["retained_pct"] * r["entered_particles"] / 100.0) for r in runs)
+    return {"seeds": len(runs), "accounting": acc, "entered_particles": entered,
+            "collection_pct": round(100.0 * acc["collected"] / max(acc["mobilised"], 1), 3),
+            "entered_pct": round(100.0 * entered / max(acc["mobilised"], 1), 3),
+            "retained_pct": round(100.0 * kept / max(entered, 1), 3),
+            "per_seed_collection_pct": [r["collection_pct"] for r in runs],
+            "per_seed_retained_pct": [r["retained_pct"] for r in runs]}
+
+
+def report(size: str, out_dir: Path, seeds: int = 1, studies=tuple(CASES)) -> dict:
+    """Run every case of `studies` at `size` with `seeds` bed seeds; write ``results.json``,
+    ``report.md`` and PNG plots into `out_dir`; return the results."""
+    import json
+    import time
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    results: dict = {"size": size, "seeds": seeds}
+    for study in studies:
+        results[study] = {}
+        for label, file in study_cases(study, size).items():
+            started = time.perf_counter()
+            runs = [run_case(scenario(file), seed) for seed in range(seeds)]
+            wall = time.perf_counter() - started
+            if study == "free_flow":
+                keep = ("flow", "guide", "flow_samples", "mobilised")
+                results[study][label] = {k: runs[0].get(k) for k in keep}
+            else:
+                results[study][label] = pooled(runs)
+            results[study][label]["wall_time_s"] = round(wall, 1)
+            print(f"{study} {label}: {wall:.0f} s", flush=True)
+    if "retention" in results:
+        base = results["retention"]["none"]["retained_pct"]
+        for label, row in results["retention"].items():
+            row["gain_pct"] = round(100.0 * (row["retained_pct"] / base - 1.0), 1) if base else None
+    (out_dir / "results.json").write_text(json.dumps(results, indent=2) + "\n")
+    (out_dir / "report.md").write_text(markdown(results))
+    plot(results, out_dir)
+    return results
+
+
+def markdown(results: dict) -> str:
+    """A short report: one table per study, measured against the dissertation."""
+    lines = [f"# Dual-Rasp collection studies, {results['size']} size, "
+             f"{results['seeds']} seed(s)", ""]
+    if "collection" in results:
+        lines += ["## Collection (guide + plain cup)", "",
+                  "| case | mobilised | entered | collected | collection % | retained % |",
+                  "|---|---|---|---|---|---|"]
+        lines += [f"| {k} | {r['accounting']['mobilised']} | {r['entered_particles']} | "
+                  f"{r['accounting']['collected']} | {r['collection_pct']} | "
+                  f"{r['retained_pct']} |" for k, r in results["collection"].items()]
+        lines += [""]
+    if "retention" in results:
+        lines += ["## Retention at 0.113 m/s², 2000 RPM", "",
+                  "| cup | entered | retained % | gain vs none % | dissertation gain % |",
+                  "|---|---|---|---|---|"]
+        for k, r in results["retention"].items():
+            lo, hi = RETENTION_GAIN_PCT.get(k, (0.0, 0.0))
+            ref = "-" if k == "none" else (f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g}")
+            lines.append(f"| {k} | {r['entered_particles']} | {r['retained_pct']} | "
+                         f"{r['gain_pct']} | {ref} |")
+        lines += [""]
+    if "free_flow" in results:
+        lines += ["## Free flow (cutters only)", "",
+                  "| case | samples | speed p25/p50/p75 m/s | elevation p25/p50/p75 ° | "
+                  "azimuth p25/p50/p75 ° | guide: intercepted / near inlet / elevation plane /"
+                  " azimuth plane % |", "|---|---|---|---|---|---|"]
+        for k, r in results["free_flow"].items():
+            f, g = r["flow"], r.get("guide") or {}
+            q = [" / ".join(f"{f[m][p]:.3g}" for p in ("p25", "p50", "p75"))
+                 for m in ("speed_mps", "elevation_deg", "azimuth_deg")]
+            shares = " / ".join(str(g.get(x, "-")) for x in (
+                "intercepted_pct", "near_inlet_pct", "elevation_plane_pct", "azimuth_plane_pct"))
+            lines.append(f"| {k} | {r['flow_samples']} | {q[0]} | {q[1]} | {q[2]} | {shares} |")
+        lines += ["", "Dissertation: up to 37 % (elevation) and 50 % (azimuth) intercepted, "
+                  "25-35 % near the cup inlet.", ""]
+    if "speed" in results:
+        lines += ["## Speed effect at 1 g, grid cup", "",
+                  "| case | mobilised | collected | collection % |", "|---|---|---|---|"]
+        lines += [f"| {k} | {r['accounting']['mobilised']} | {r['accounting']['collected']} | "
+                  f"{r['collection_pct']} |" for k, r in results["speed"].items()]
+        lines += ["", "Dissertation (table 4.36, 1 g ambient): YSZ 1-4 %, better at lower "
+                  "speed.", ""]
+    return "\n".join(lines) + "\n"
+
+
+def plot(results: dict, out_dir: Path) -> list[Path]:
+    """Bar charts of collection / retention / speed and the free-flow distributions."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    bars = [(study, key) for study, key in (("collection", "collection_pct"),
+                                            ("retention", "retained_pct"),
+                                            ("speed", "collection_pct")) if study in results]
+    if bars:
+        figure, axes = plt.subplots(1, len(bars), figsize=(4.2 * len(bars), 3.4), squeeze=False)
+        for axis, (study, key) in zip(axes[0], bars):
+            labels = list(results[study])
+            axis.bar(labels, [results[study][k][key] for k in labels])
+            axis.set_title(study)
+            axis.set_ylabel(key.replace("_pct", " [%]"))
+            axis.tick_params(axis="x", labelrotation=30)
+        figure.tight_layout()
+        written.append(out_dir / "collection_retention_speed.png")
+        figure.savefig(written[-1], dpi=110)
+        plt.close(figure)
+    if "free_flow" in results:
+        figure, axes = plt.subplots(len(results["free_flow"]), 3, figsize=(11, 3.0 * len(
+            results["free_flow"])), squeeze=False)
+        for row, (label, r) in zip(axes, results["free_flow"].items()):
+            for axis, metric in zip(row, ("speed_mps", "elevation_deg", "azimuth_deg")):
+                m = r["flow"][metric]
+                for p, colour in (("p25", "green"), ("p50", "gold"), ("p75", "red")):
+                    axis.axvline(m[p], color=colour, label=p)
+                for share, (lo, hi) in m["bands"].items():
+                    axis.axvspan(lo, hi, alpha=0.12, color="grey")
+                axis.set_title(f"{label}: {metric}")
+                axis.legend(fontsize="small")
+        figure.tight_layout()
+        written.append(out_dir / "free_flow.png")
+        figure.savefig(written[-1], dpi=110)
+        plt.close(figure)
+    return written
+
+
+# --------------------------------------------------------------------------- the library
+
+
+def write_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
+    """Write every generated library file (YAML, keys in template order); return the paths."""
+    import yaml
+
+    written = []
+    for file in GENERATED:
+        path = Path(directory) / file
+        path.write_text("# Generated by twin/collection_studies.py (python -m "
+                        "twin.collection_studies); edit the template there.\n"
+                        + yaml.safe_dump(scenario(file), sort_keys=False, width=100))
+        written.append(path)
+    return written
+
+
+if __name__ == "__main__":  # python -m twin.collection_studies [report SIZE OUT [SEEDS [STUDY..]]]
+    import sys
+
+    if sys.argv[1:2] == ["report"]:
+        report(sys.argv[2], Path(sys.argv[3]), int(sys.argv[4]) if len(sys.argv) > 4 else 1,
+               tuple(sys.argv[5:]) or tuple(CASES))
+    else:
+        for written_path in write_scenarios():
+            print(written_path)
