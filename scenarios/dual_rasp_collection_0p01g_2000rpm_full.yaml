@@ -81,7 +81,7 @@ twin:
     joint: cutter_left
     counter_joint: cutter_right
     speed_rpm: 2000
-    duration_s: 5.0
+    duration_s: 5.1
     ramp_s: 0.01
     start_s: 0.0
   - type: translate
@@ -94,7 +94,7 @@ twin:
   - type: translate
     name: plunge
     joint: plunge
-    distance_m: 0.00997
+    distance_m: 0.01
     speed_mps: 0.002
     ramp_s: 0.01
   hold_joints:

@@ -15,7 +15,7 @@ dem:
   restitution_mode: exact
   materials:
     ysz:
-      youngs_modulus_Pa: 4000000.000000001
+      youngs_modulus_Pa: 4000000.0
       poisson_ratio: 0.35
       density_kgm3: 3000.0
     al6061:

@@ -11,11 +11,11 @@ dem:
   - 0.0
   - 0.0
   - -0.113
-  dt_s: 9.999999999999999e-06
+  dt_s: 1.0e-05
   restitution_mode: exact
   materials:
     ysz:
-      youngs_modulus_Pa: 4000000.000000001
+      youngs_modulus_Pa: 4000000.0
       poisson_ratio: 0.35
       density_kgm3: 3000.0
     al6061:

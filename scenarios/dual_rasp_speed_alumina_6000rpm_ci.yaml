@@ -10,7 +10,7 @@ dem:
   - 0.0
   - 0.0
   - -9.81
-  dt_s: 4.166666666666667e-06
+  dt_s: 4.16666666667e-06
   restitution_mode: exact
   materials:
     alumina:

@@ -75,14 +75,14 @@ twin:
   model:
     file: models/dual_rasp_arm/scene_grid.xml
     keyframe: home
-  duration_s: 5.5
+  duration_s: 5.6
   motions:
   - type: spin
     name: spin
     joint: cutter_left
     counter_joint: cutter_right
     speed_rpm: 6000
-    duration_s: 5.0
+    duration_s: 5.1
     ramp_s: 0.01
     start_s: 0.0
   - type: translate
@@ -95,7 +95,7 @@ twin:
   - type: translate
     name: plunge
     joint: plunge
-    distance_m: 0.00997
+    distance_m: 0.01
     speed_mps: 0.002
     ramp_s: 0.01
   hold_joints:

@@ -10,7 +10,7 @@ dem:
   - 0.0
   - 0.0
   - -9.81
-  dt_s: 3.3333333333333333e-06
+  dt_s: 3.33333333333e-06
   restitution_mode: exact
   materials:
     ysz:

@@ -131,7 +131,7 @@ SIZES = {
     "full": CollectionSize(
         radius_m=0.0005, bed_length_m=0.075, bed_width_m=0.075, bed_depth_m=0.030,
         approach_m=0.0015, soften=False, dt_10000rpm_s=2.0e-6,
-        spin_s={"1g": 5.0, "0p01g": 5.0}, duration_s={"1g": 5.5, "0p01g": 7.0},
+        spin_s={"1g": 5.1, "0p01g": 5.1}, duration_s={"1g": 5.6, "0p01g": 7.0},
         element_size_m=0.001,
         note="table 4.31: 187,500 grains of 1 mm in 75 × 75 × 30 mm, E = 0.1 GPa; table 4.30: "
              "the 10 mm plunge at 2 mm/s from the bed surface; 1 mm elements (tables 4.30-4.34)"),
@@ -140,12 +140,12 @@ SIZES = {
 
 def youngs_modulus_Pa(size: CollectionSize, speed_rpm: float) -> float:
     """Particle E: table 4.31's 0.1 GPa, softened as (RPM/10000)² at the smaller sizes."""
-    return 1.0e8 * ((speed_rpm / 10000.0) ** 2 if size.soften else 1.0)
+    return float(f"{1.0e8 * ((speed_rpm / 10000.0) ** 2 if size.soften else 1.0):.12g}")
 
 
 def dem_dt_s(size: CollectionSize, speed_rpm: float) -> float:
     """DEM step: the 10000 RPM step, times 10000/RPM where E is softened (same tooth angle)."""
-    return size.dt_10000rpm_s * (10000.0 / speed_rpm if size.soften else 1.0)
+    return float(f"{size.dt_10000rpm_s * (10000.0 / speed_rpm if size.soften else 1.0):.12g}")
 
 
 def file_name(study: str, size: str, **case) -> str:
@@ -588,6 +588,7 @@ def report(size: str, out_dir: Path, seeds: int = 1, studies=tuple(CASES)) -> di
                 results[study][label] = pooled(runs)
             results[study][label]["wall_time_s"] = round(wall, 1)
             print(f"{study} {label}: {wall:.0f} s", flush=True)
+            (out_dir / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     if "retention" in results:
         base = results["retention"]["none"]["retained_pct"]
         for label, row in results["retention"].items():
