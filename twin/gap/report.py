@@ -105,12 +105,14 @@ def plot(result: dict, file: Path) -> None:
     y = range(len(rows))
     ax.barh([v + 0.2 for v in y], [r["z"] for r in rows], height=0.4, label="nominal twin")
     if after:
+        best = (result.get("fit") or result.get("best_partial") or {}).get("effect", "")
+        label = f"with {best}" if result["effect"] != "unexplained" else \
+            f"with the best candidate, {best} (not accepted)"
         ax.barh([v - 0.2 for v in y], [after.get((r["record"], r["observable"]), 0.0)
-                                       for r in rows], height=0.4,
-                label=f"with {result['effect']}")
+                                       for r in rows], height=0.4, label=label)
     ax.set_yticks(list(y), labels, fontsize=6)
     ax.invert_yaxis()
-    ax.set_xlabel("normal-equivalent z of the discrepancy")
+    ax.set_xlabel("normal-equivalent z of the discrepancy (capped at 40)")
     ax.set_title(result["verdict"])
     ax.legend(fontsize=7)
     fig.tight_layout()

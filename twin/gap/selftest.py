@@ -199,6 +199,9 @@ def run_trial(kind: str, seed: int, workdir: Path) -> dict:
         out["fitted_sigma"] = {n: f["sigma"] for n, f in fitted.items()}
         out["parameter_error"] = max(abs(fitted[n]["value"] - values[n]) / values[n]
                                      for n in names)
+        if all(fitted[n]["sigma"] for n in names):
+            out["parameter_pull"] = [(fitted[n]["value"] - values[n]) / fitted[n]["sigma"]
+                                     for n in names]
     held_out = result.get("heldout")
     out["heldout_gap_reduction"] = held_out["reduction"] if held_out else None
     return out
@@ -216,6 +219,7 @@ def selftest(trials: int = 7, seed: int = 0) -> dict:
     none_rows = [r for r in rows if r["hidden"] == "none"]
     outside_rows = [r for r in rows if r["hidden"] == OUTSIDE]
     errors = [r["parameter_error"] for r in library_rows if "parameter_error" in r]
+    pulls = [p for r in library_rows for p in r.get("parameter_pull", [])]
     reductions = [r["heldout_gap_reduction"] for r in library_rows
                   if r["correct"] and r["heldout_gap_reduction"] is not None]
     confusion = Counter((r["hidden"], r["diagnosed"]) for r in rows)
@@ -233,6 +237,7 @@ def selftest(trials: int = 7, seed: int = 0) -> dict:
         "max_parameter_error": float(np.max(errors)) if errors else None,
         "two_effect_max_parameter_error": max(
             (r["parameter_error"] for r in two_rows if "parameter_error" in r), default=None),
+        "rms_parameter_pull": float(np.sqrt(np.mean(np.square(pulls)))) if pulls else None,
         "median_heldout_gap_reduction": float(np.median(reductions)) if reductions else None,
         "min_heldout_gap_reduction": float(np.min(reductions)) if reductions else None,
         "confusion": [{"hidden": h, "diagnosed": d, "count": c}
