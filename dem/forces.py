@@ -1,12 +1,14 @@
 """Force kernel: gravity, sphere–sphere and sphere–plane contacts of every active particle.
 
-Two passes, each looping over particle i and writing only row i (race free with
-``parallel=True``): the first evaluates the pairs (i, j > i) of the half neighbour list of
-:mod:`dem.neighbours` with the contact law of :mod:`dem.contact` (its scalar form: no array
-views in the hot loop), adds them to i and stores the reaction on j per pair; the second adds to
-each j the stored reactions of its pairs with lower i.  Every sum runs in a fixed order (pairs in
-increasing index, pairs out of contact skipped), so results do not depend on the thread count or
-on when the list was rebuilt.
+The first pass loops over the ``BLOCKS`` blocks of consecutive particles of
+:mod:`dem.neighbours` in parallel and over the particles i of a block in order; it evaluates the
+pairs (i, j > i) of the half neighbour list with the contact law of :mod:`dem.contact` (its scalar
+form: no array views in the hot loop), adds them to i, and adds the reaction to row j when j is in
+the same block (so a block writes only its own rows: race free with ``parallel=True``) or stores
+it per pair when j is in a later block. The second pass adds to each j the stored reactions of
+its crossing pairs, in increasing i. Every sum runs in an order fixed by the list (blocks do not
+depend on the thread count; pairs out of contact add nothing), so results do not depend on the
+thread count or on when the list was rebuilt.
 """
 
 import math
@@ -17,6 +19,7 @@ from numba import njit, prange
 from dem.contact import contact_force_scalar
 from dem.materials import (PAIR_CLAMP, PAIR_GAMMA_N, PAIR_GAMMA_T, PAIR_MU_R, PAIR_MU_S,
                            PAIR_SHEAR, PAIR_VISCO_N, PAIR_YOUNGS)
+from dem.neighbours import block_size
 
 
 @njit(cache=True, parallel=True)
@@ -34,8 +37,8 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
         gravity_mps2: float64[3].
         neighbours, count, shear, roll, reverse_start, reverse_slot, pair_out: the half
             neighbour list of ``dem.neighbours.NeighbourList`` (the kernel walks its compact
-            ``pair_out`` table, the history ``shear``/``roll`` and ``reverse_start``;
-            ``neighbours``, ``count`` and ``reverse_slot`` are its row form, not read here).
+            ``pair_out`` table and the history ``shear``/``roll``; ``neighbours``, ``count``,
+            ``reverse_start`` and ``reverse_slot`` are its row form, not read here).
         plane_point_m, plane_normal: [P, 3] a point on each plane and its unit normal (the side
             particles live on). plane_material: [P] int. plane_shear, plane_roll: [n, P, 3]
             history of each particle–plane contact; plane_mask: [n] int64, bit p set while the
@@ -55,163 +58,198 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
     near_planes = pair_out.near_planes
     planes_stale = pair_out.planes_stale[0] != 0
     skin_m = pair_out.skin_m[0]
-    for i in prange(n):
-        fx = fy = fz = 0.0
-        tx = ty = tz = 0.0
-        contacts = 0
-        worst = 0.0
-        if active[i]:
-            ri = radius_m[i]
-            mi = mass_kg[i]
-            mat_i = material_id[i]
-            xi = position_m[i, 0]
-            yi = position_m[i, 1]
-            zi = position_m[i, 2]
-            vxi = velocity_mps[i, 0]
-            vyi = velocity_mps[i, 1]
-            vzi = velocity_mps[i, 2]
-            wxi = angular_velocity_radps[i, 0]
-            wyi = angular_velocity_radps[i, 1]
-            wzi = angular_velocity_radps[i, 2]
-            fx = mi * gravity_mps2[0]
-            fy = mi * gravity_mps2[1]
-            fz = mi * gravity_mps2[2]
-            for p in range(start[i], start[i + 1]):
-                j = partner[p]
-                dx = xi - position_m[j, 0]
-                dy = yi - position_m[j, 1]
-                dz = zi - position_m[j, 2]
-                rj = radius_m[j]
-                dist2 = dx * dx + dy * dy + dz * dz
-                reach = ri + rj
-                if dist2 >= reach * reach or not active[j]:
-                    for k in range(3):
-                        shear[p, k] = 0.0
-                        roll[p, k] = 0.0
-                    reaction[p, 6] = 0.0
-                    continue
-                dist = math.sqrt(dist2)
-                inv = 1.0 / dist
-                nx = dx * inv
-                ny = dy * inv
-                nz = dz * inv
-                delta = reach - dist
-                # lever arms to the contact point, a_i + a_j = |x_i - x_j|, so that the pair
-                # exerts no net torque; arm-weighted spin a_i ω_i + a_j ω_j, symmetric in (i, j)
-                arm_i = ri - 0.5 * delta
-                arm_j = rj - 0.5 * delta
-                sx = arm_i * wxi + arm_j * angular_velocity_radps[j, 0]
-                sy = arm_i * wyi + arm_j * angular_velocity_radps[j, 1]
-                sz = arm_i * wzi + arm_j * angular_velocity_radps[j, 2]
-                vrx = vxi - velocity_mps[j, 0] - (sy * nz - sz * ny)
-                vry = vyi - velocity_mps[j, 1] - (sz * nx - sx * nz)
-                vrz = vzi - velocity_mps[j, 2] - (sx * ny - sy * nx)
-                mj = mass_kg[j]
-                inv_sum = 1.0 / ((ri + rj) * (mi + mj))  # one division for R* and m*
-                r_eff = ri * rj * (mi + mj) * inv_sum
-                m_eff = mi * mj * (ri + rj) * inv_sum
-                mat_j = material_id[j]
-                (cfx, cfy, cfz, mx, my, mz, shear[p, 0], shear[p, 1], shear[p, 2],
-                 roll[p, 0], roll[p, 1], roll[p, 2]) = contact_force_scalar(
-                    delta, nx, ny, nz, vrx, vry, vrz, wxi - angular_velocity_radps[j, 0],
-                    wyi - angular_velocity_radps[j, 1], wzi - angular_velocity_radps[j, 2],
-                    r_eff, m_eff, r_eff, pair_params[mat_i, mat_j, PAIR_YOUNGS],
-                    pair_params[mat_i, mat_j, PAIR_SHEAR], pair_params[mat_i, mat_j, PAIR_GAMMA_N],
-                    pair_params[mat_i, mat_j, PAIR_GAMMA_T],
-                    pair_params[mat_i, mat_j, PAIR_VISCO_N], pair_params[mat_i, mat_j, PAIR_MU_S],
-                    pair_params[mat_i, mat_j, PAIR_MU_R], pair_params[mat_i, mat_j, PAIR_CLAMP],
-                    shear[p, 0], shear[p, 1], shear[p, 2], roll[p, 0], roll[p, 1], roll[p, 2],
-                    dt_s)
-                fx += cfx
-                fy += cfy
-                fz += cfz
-                # torque of the contact force about the centre: (-a_i n) x F
-                cx = ny * cfz - nz * cfy
-                cy = nz * cfx - nx * cfz
-                cz = nx * cfy - ny * cfx
-                tx += mx - arm_i * cx
-                ty += my - arm_i * cy
-                tz += mz - arm_i * cz
-                # reaction on j: -F at the arm a_j along n, and -M_roll
-                reaction[p, 0] = -cfx
-                reaction[p, 1] = -cfy
-                reaction[p, 2] = -cfz
-                reaction[p, 3] = -mx - arm_j * cx
-                reaction[p, 4] = -my - arm_j * cy
-                reaction[p, 5] = -mz - arm_j * cz
-                contacts += 1
-                r_min = min(ri, rj)
-                reaction[p, 6] = delta
-                reaction[p, 7] = r_min
-                if delta > worst * r_min:  # divide only when the ratio is a new maximum
-                    worst = delta / r_min
-            if planes_stale:
-                near = np.int64(0)
-                for p in range(n_planes):
-                    gap = ((xi - plane_point_m[p, 0]) * plane_normal[p, 0]
-                           + (yi - plane_point_m[p, 1]) * plane_normal[p, 1]
-                           + (zi - plane_point_m[p, 2]) * plane_normal[p, 2])
-                    if gap < ri + skin_m:
-                        near |= np.int64(1) << p
-                near_planes[i] = near
-            visit = near_planes[i] | plane_mask[i]
-            for p in range(n_planes if visit != 0 else 0):
-                bit = np.int64(1) << p
-                if not visit & bit:
-                    continue  # out of reach since the build and no history: no contact
-                nx = plane_normal[p, 0]
-                ny = plane_normal[p, 1]
-                nz = plane_normal[p, 2]
-                gap = ((xi - plane_point_m[p, 0]) * nx + (yi - plane_point_m[p, 1]) * ny
-                       + (zi - plane_point_m[p, 2]) * nz)
-                delta = ri - gap
-                if delta <= 0.0:
-                    if plane_mask[i] & bit:
+    split = pair_out.split
+    block = block_size(n)
+    for blk in prange((n + block - 1) // block):
+        first = blk * block
+        last = min(n, first + block)
+        for i in range(first, last):
+            for k in range(3):
+                force_N[i, k] = 0.0
+                torque_Nm[i, k] = 0.0
+            contact_count[i] = 0
+            overlap_ratio[i] = 0.0
+        for i in range(first, last):
+            # the reactions of the pairs (i' < i) of this block are already in row i
+            fx = force_N[i, 0]
+            fy = force_N[i, 1]
+            fz = force_N[i, 2]
+            tx = torque_Nm[i, 0]
+            ty = torque_Nm[i, 1]
+            tz = torque_Nm[i, 2]
+            contacts = contact_count[i]
+            worst = overlap_ratio[i]
+            if active[i]:
+                ri = radius_m[i]
+                mi = mass_kg[i]
+                mat_i = material_id[i]
+                xi = position_m[i, 0]
+                yi = position_m[i, 1]
+                zi = position_m[i, 2]
+                vxi = velocity_mps[i, 0]
+                vyi = velocity_mps[i, 1]
+                vzi = velocity_mps[i, 2]
+                wxi = angular_velocity_radps[i, 0]
+                wyi = angular_velocity_radps[i, 1]
+                wzi = angular_velocity_radps[i, 2]
+                fx += mi * gravity_mps2[0]
+                fy += mi * gravity_mps2[1]
+                fz += mi * gravity_mps2[2]
+                for p in range(start[i], start[i + 1]):
+                    j = partner[p]
+                    dx = xi - position_m[j, 0]
+                    dy = yi - position_m[j, 1]
+                    dz = zi - position_m[j, 2]
+                    rj = radius_m[j]
+                    dist2 = dx * dx + dy * dy + dz * dz
+                    reach = ri + rj
+                    if dist2 >= reach * reach or not active[j]:
                         for k in range(3):
-                            plane_shear[i, p, k] = 0.0
-                            plane_roll[i, p, k] = 0.0
-                        plane_mask[i] &= ~bit
-                    continue
-                plane_mask[i] |= bit
-                # lever arm R_i for walls, as LIGGGHTS and dem.mesh_contact
-                vrx = vxi - ri * (wyi * nz - wzi * ny)
-                vry = vyi - ri * (wzi * nx - wxi * nz)
-                vrz = vzi - ri * (wxi * ny - wyi * nx)
-                mat_p = plane_material[p]
-                (cfx, cfy, cfz, mx, my, mz, plane_shear[i, p, 0], plane_shear[i, p, 1],
-                 plane_shear[i, p, 2], plane_roll[i, p, 0], plane_roll[i, p, 1],
-                 plane_roll[i, p, 2]) = contact_force_scalar(
-                    delta, nx, ny, nz, vrx, vry, vrz, wxi, wyi, wzi, ri, mi, ri,
-                    pair_params[mat_i, mat_p, PAIR_YOUNGS], pair_params[mat_i, mat_p, PAIR_SHEAR],
-                    pair_params[mat_i, mat_p, PAIR_GAMMA_N],
-                    pair_params[mat_i, mat_p, PAIR_GAMMA_T],
-                    pair_params[mat_i, mat_p, PAIR_VISCO_N], pair_params[mat_i, mat_p, PAIR_MU_S],
-                    pair_params[mat_i, mat_p, PAIR_MU_R], pair_params[mat_i, mat_p, PAIR_CLAMP],
-                    plane_shear[i, p, 0], plane_shear[i, p, 1], plane_shear[i, p, 2],
-                    plane_roll[i, p, 0], plane_roll[i, p, 1], plane_roll[i, p, 2], dt_s)
-                fx += cfx
-                fy += cfy
-                fz += cfz
-                tx += mx - ri * (ny * cfz - nz * cfy)
-                ty += my - ri * (nz * cfx - nx * cfz)
-                tz += mz - ri * (nx * cfy - ny * cfx)
-                contacts += 1
-                if delta > worst * ri:
-                    worst = delta / ri
-        else:
-            near_planes[i] = 0
-            for p in range(start[i], start[i + 1]):  # a particle that left: no reactions
-                reaction[p, 6] = 0.0
-        force_N[i, 0] = fx
-        force_N[i, 1] = fy
-        force_N[i, 2] = fz
-        torque_Nm[i, 0] = tx
-        torque_Nm[i, 1] = ty
-        torque_Nm[i, 2] = tz
-        contact_count[i] = contacts
-        overlap_ratio[i] = worst
+                            shear[p, k] = 0.0
+                            roll[p, k] = 0.0
+                        if p >= split[i]:
+                            reaction[p, 6] = 0.0
+                        continue
+                    dist = math.sqrt(dist2)
+                    inv = 1.0 / dist
+                    nx = dx * inv
+                    ny = dy * inv
+                    nz = dz * inv
+                    delta = reach - dist
+                    # lever arms to the contact point, a_i + a_j = |x_i - x_j|, so that the
+                    # pair exerts no net torque; arm-weighted spin a_i ω_i + a_j ω_j, symmetric
+                    # in (i, j)
+                    arm_i = ri - 0.5 * delta
+                    arm_j = rj - 0.5 * delta
+                    sx = arm_i * wxi + arm_j * angular_velocity_radps[j, 0]
+                    sy = arm_i * wyi + arm_j * angular_velocity_radps[j, 1]
+                    sz = arm_i * wzi + arm_j * angular_velocity_radps[j, 2]
+                    vrx = vxi - velocity_mps[j, 0] - (sy * nz - sz * ny)
+                    vry = vyi - velocity_mps[j, 1] - (sz * nx - sx * nz)
+                    vrz = vzi - velocity_mps[j, 2] - (sx * ny - sy * nx)
+                    mj = mass_kg[j]
+                    inv_sum = 1.0 / ((ri + rj) * (mi + mj))  # one division for R* and m*
+                    r_eff = ri * rj * (mi + mj) * inv_sum
+                    m_eff = mi * mj * (ri + rj) * inv_sum
+                    mat_j = material_id[j]
+                    (cfx, cfy, cfz, mx, my, mz, shear[p, 0], shear[p, 1], shear[p, 2],
+                     roll[p, 0], roll[p, 1], roll[p, 2]) = contact_force_scalar(
+                        delta, nx, ny, nz, vrx, vry, vrz, wxi - angular_velocity_radps[j, 0],
+                        wyi - angular_velocity_radps[j, 1], wzi - angular_velocity_radps[j, 2],
+                        r_eff, m_eff, r_eff, pair_params[mat_i, mat_j, PAIR_YOUNGS],
+                        pair_params[mat_i, mat_j, PAIR_SHEAR],
+                        pair_params[mat_i, mat_j, PAIR_GAMMA_N],
+                        pair_params[mat_i, mat_j, PAIR_GAMMA_T],
+                        pair_params[mat_i, mat_j, PAIR_VISCO_N],
+                        pair_params[mat_i, mat_j, PAIR_MU_S],
+                        pair_params[mat_i, mat_j, PAIR_MU_R], pair_params[mat_i, mat_j, PAIR_CLAMP],
+                        shear[p, 0], shear[p, 1], shear[p, 2], roll[p, 0], roll[p, 1], roll[p, 2],
+                        dt_s)
+                    fx += cfx
+                    fy += cfy
+                    fz += cfz
+                    # torque of the contact force about the centre: (-a_i n) x F
+                    cx = ny * cfz - nz * cfy
+                    cy = nz * cfx - nx * cfz
+                    cz = nx * cfy - ny * cfx
+                    tx += mx - arm_i * cx
+                    ty += my - arm_i * cy
+                    tz += mz - arm_i * cz
+                    contacts += 1
+                    r_min = min(ri, rj)
+                    if delta > worst * r_min:  # divide only when the ratio is a new maximum
+                        worst = delta / r_min
+                    # reaction on j: -F at the arm a_j along n, and -M_roll; into row j if j is in
+                    # this block (it is later in it), else stored for the gather pass
+                    if p < split[i]:
+                        force_N[j, 0] -= cfx
+                        force_N[j, 1] -= cfy
+                        force_N[j, 2] -= cfz
+                        torque_Nm[j, 0] -= mx + arm_j * cx
+                        torque_Nm[j, 1] -= my + arm_j * cy
+                        torque_Nm[j, 2] -= mz + arm_j * cz
+                        contact_count[j] += 1
+                        if delta > overlap_ratio[j] * r_min:
+                            overlap_ratio[j] = delta / r_min
+                    else:
+                        reaction[p, 0] = -cfx
+                        reaction[p, 1] = -cfy
+                        reaction[p, 2] = -cfz
+                        reaction[p, 3] = -mx - arm_j * cx
+                        reaction[p, 4] = -my - arm_j * cy
+                        reaction[p, 5] = -mz - arm_j * cz
+                        reaction[p, 6] = delta
+                        reaction[p, 7] = r_min
+                if planes_stale:
+                    near = np.int64(0)
+                    for p in range(n_planes):
+                        gap = ((xi - plane_point_m[p, 0]) * plane_normal[p, 0]
+                               + (yi - plane_point_m[p, 1]) * plane_normal[p, 1]
+                               + (zi - plane_point_m[p, 2]) * plane_normal[p, 2])
+                        if gap < ri + skin_m:
+                            near |= np.int64(1) << p
+                    near_planes[i] = near
+                visit = near_planes[i] | plane_mask[i]
+                for p in range(n_planes if visit != 0 else 0):
+                    bit = np.int64(1) << p
+                    if not visit & bit:
+                        continue  # out of reach since the build and no history: no contact
+                    nx = plane_normal[p, 0]
+                    ny = plane_normal[p, 1]
+                    nz = plane_normal[p, 2]
+                    gap = ((xi - plane_point_m[p, 0]) * nx + (yi - plane_point_m[p, 1]) * ny
+                           + (zi - plane_point_m[p, 2]) * nz)
+                    delta = ri - gap
+                    if delta <= 0.0:
+                        if plane_mask[i] & bit:
+                            for k in range(3):
+                                plane_shear[i, p, k] = 0.0
+                                plane_roll[i, p, k] = 0.0
+                            plane_mask[i] &= ~bit
+                        continue
+                    plane_mask[i] |= bit
+                    # lever arm R_i for walls, as LIGGGHTS and dem.mesh_contact
+                    vrx = vxi - ri * (wyi * nz - wzi * ny)
+                    vry = vyi - ri * (wzi * nx - wxi * nz)
+                    vrz = vzi - ri * (wxi * ny - wyi * nx)
+                    mat_p = plane_material[p]
+                    (cfx, cfy, cfz, mx, my, mz, plane_shear[i, p, 0], plane_shear[i, p, 1],
+                     plane_shear[i, p, 2], plane_roll[i, p, 0], plane_roll[i, p, 1],
+                     plane_roll[i, p, 2]) = contact_force_scalar(
+                        delta, nx, ny, nz, vrx, vry, vrz, wxi, wyi, wzi, ri, mi, ri,
+                        pair_params[mat_i, mat_p, PAIR_YOUNGS],
+                        pair_params[mat_i, mat_p, PAIR_SHEAR],
+                        pair_params[mat_i, mat_p, PAIR_GAMMA_N],
+                        pair_params[mat_i, mat_p, PAIR_GAMMA_T],
+                        pair_params[mat_i, mat_p, PAIR_VISCO_N],
+                        pair_params[mat_i, mat_p, PAIR_MU_S],
+                        pair_params[mat_i, mat_p, PAIR_MU_R], pair_params[mat_i, mat_p, PAIR_CLAMP],
+                        plane_shear[i, p, 0], plane_shear[i, p, 1], plane_shear[i, p, 2],
+                        plane_roll[i, p, 0], plane_roll[i, p, 1], plane_roll[i, p, 2], dt_s)
+                    fx += cfx
+                    fy += cfy
+                    fz += cfz
+                    tx += mx - ri * (ny * cfz - nz * cfy)
+                    ty += my - ri * (nz * cfx - nx * cfz)
+                    tz += mz - ri * (nx * cfy - ny * cfx)
+                    contacts += 1
+                    if delta > worst * ri:
+                        worst = delta / ri
+            else:
+                near_planes[i] = 0
+                for p in range(split[i], start[i + 1]):  # a particle that left: no reactions
+                    reaction[p, 6] = 0.0
+            force_N[i, 0] = fx
+            force_N[i, 1] = fy
+            force_N[i, 2] = fz
+            torque_Nm[i, 0] = tx
+            torque_Nm[i, 1] = ty
+            torque_Nm[i, 2] = tz
+            contact_count[i] = contacts
+            overlap_ratio[i] = worst
     pair_out.planes_stale[0] = 0
-    reverse_pair = pair_out.reverse_pair
+    cross_start = pair_out.cross_start
+    cross_pair = pair_out.cross_pair
     for j in prange(n):
         if not active[j]:
             continue
@@ -223,8 +261,8 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
         tz = torque_Nm[j, 2]
         contacts = contact_count[j]
         worst = overlap_ratio[j]
-        for k in range(reverse_start[j], reverse_start[j + 1]):
-            p = reverse_pair[k]
+        for k in range(cross_start[j], cross_start[j + 1]):
+            p = cross_pair[k]
             delta = reaction[p, 6]
             if delta > 0.0:
                 fx += reaction[p, 0]

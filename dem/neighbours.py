@@ -1,20 +1,20 @@
-"""Half Verlet neighbour lists from linked cells, with per-pair contact history kept across rebuilds.
+"""Half Verlet neighbour lists from linked cells, with per-pair contact history across rebuilds.
 
 A build fills row i of ``neighbours[n, capacity]`` (int32 indices j > i, sorted, the first
-``count[i]`` valid), then compacts the rows into the ``PairTable`` the force kernels walk (CSR:
+``count[i]`` valid), then compacts the rows into the ``PairTable`` the force kernel walks (CSR:
 the pairs of i are ``start[i]:start[i + 1]``, in row order), so that the per-pair arrays, the
 history ``shear[P, 3]`` and ``roll[P, 3]`` and the reaction scratch, hold no padding and are read
-front to back. Each pair is evaluated once, from its lower index. The reverse index
-(``reverse_start[n+1]`` with ``reverse_pair[P]``, the pairs whose second member is j in increasing
-i; ``reverse_slot[P]`` names the same pairs as slots i * capacity + b of ``neighbours``) lets a
-second pass over j gather the reactions that the first pass wrote per pair, so that both passes
-loop over a particle and write only its row (race free with ``parallel=True``, and the sums run
-in a fixed order). A pair is listed when its gap is below the skin ``|x_i - x_j| < R_i + R_j +
-skin``; the list stays valid until some particle has moved more than skin/2 since the build
-(``max_displacement2``). A rebuild remaps the history of every pair still listed by a merge of
-the old and new sorted rows; pairs no longer listed are more than a skin apart, so not in
-contact, and their history is zero anyway. When a row would exceed the capacity, ``build`` grows
-it and builds again.
+front to back. Each pair is evaluated once, from its lower index. The force kernel works on
+``BLOCKS`` blocks of consecutive particles: a pair within a block adds its reaction to j at
+once, a pair crossing into a later block (the tail ``split[i]:start[i + 1]`` of a row) stores it,
+and the reverse index of the crossing pairs (``cross_start``, ``cross_pair``) lets a second pass
+gather them by j. ``reverse_start[n+1]`` with ``reverse_slot[P]`` lists every pair by its second
+member j (slots i * capacity + b of ``neighbours``, i increasing) for other pair terms. A pair is
+listed when its gap is below the skin ``|x_i - x_j| < R_i + R_j + skin``; the list stays valid
+until some particle has moved more than skin/2 since the build (``max_displacement2``). A rebuild
+remaps the history of every pair still listed by a merge of the old and new sorted rows; pairs no
+longer listed are more than a skin apart, so not in contact, and their history is zero anyway.
+When a row would exceed the capacity, ``build`` grows it and builds again.
 """
 
 from __future__ import annotations
@@ -27,6 +27,12 @@ from numba import njit, prange
 
 CAPACITY_GROWTH = 1.5
 """Factor applied to the required row length when a build overflows."""
+
+BLOCKS = 8
+"""The force kernel's work items: particles i in [b B, (b + 1) B), B = ceil(n / BLOCKS). A pair
+inside a block adds its reaction to j directly; a pair that crosses into a later block stores it
+for a gather pass. Few blocks keep that crossing share small (blocks are slabs of the cell
+order); the count is fixed so that the sums do not depend on the thread count."""
 
 
 @njit(cache=True)
@@ -139,26 +145,47 @@ def _fill_rows(position_m, radius_m, active, skin_m, lo, cell_m, dims, cell_star
 
 
 @njit(cache=True)
-def _compact(neighbours, count, start, partner, reverse_start, reverse_slot, reverse_pair):
-    """Fill the CSR rows (``start``, ``partner``) and the reverse index grouped by j, i increasing
-    (``reverse_start``; ``reverse_slot`` = i * capacity + b, ``reverse_pair`` = CSR pair index)."""
+def _compact(neighbours, count, start, partner, split, reverse_start, reverse_slot, cross_start,
+             cross_pair):
+    """Fill the CSR rows (``start``, ``partner``, ``split``), the reverse index of all pairs
+    grouped by j, i increasing (``reverse_start``, ``reverse_slot`` = i * capacity + b) and that
+    of the pairs that cross a block boundary (``cross_start``, ``cross_pair`` = pair index)."""
     n, capacity = neighbours.shape
+    block = block_size(n)
     start[0] = 0
     reverse_start[:] = 0
+    cross_start[:] = 0
     for i in range(n):
         start[i + 1] = start[i] + count[i]
+        block_end = (i // block + 1) * block
+        split[i] = start[i + 1]
         for b in range(count[i]):
-            partner[start[i] + b] = neighbours[i, b]
-            reverse_start[neighbours[i, b] + 1] += 1
+            j = neighbours[i, b]
+            partner[start[i] + b] = j
+            reverse_start[j + 1] += 1
+            if j >= block_end:
+                cross_start[j + 1] += 1
+                if split[i] == start[i + 1]:
+                    split[i] = start[i] + b
     for j in range(n):
         reverse_start[j + 1] += reverse_start[j]
+        cross_start[j + 1] += cross_start[j]
     fill = reverse_start[:-1].copy()
+    cross_fill = cross_start[:-1].copy()
     for i in range(n):
         for b in range(count[i]):
             j = neighbours[i, b]
             reverse_slot[fill[j]] = i * capacity + b
-            reverse_pair[fill[j]] = start[i] + b
             fill[j] += 1
+            if start[i] + b >= split[i]:
+                cross_pair[cross_fill[j]] = start[i] + b
+                cross_fill[j] += 1
+
+
+@njit(cache=True)
+def block_size(n):
+    """Particles per block of the force kernel: ``BLOCKS`` blocks whatever the thread count."""
+    return max(1, (n + BLOCKS - 1) // BLOCKS)
 
 
 @njit(cache=True, parallel=True)
@@ -214,10 +241,13 @@ class PairTable(NamedTuple):
     Attributes:
         start: [n + 1] int64, the pairs of particle i are ``start[i]:start[i + 1]``.
         partner: [P] int32, the second member j > i of each pair, increasing along a row.
-        reverse_pair: [P] int32, pair indices grouped by j (bounds ``reverse_start``), i
-            increasing.
-        reaction: [P, 8] float64 scratch, one cache line a pair: force (N) and torque (N m) of
-            the pair on j, its overlap (m; 0 when not in contact) and smaller radius (m).
+        split: [n] int64, the pairs ``split[i]:start[i + 1]`` of row i cross into a later block
+            (``block_size``); those before it have j in the block of i.
+        cross_start, cross_pair: [n + 1] int64 and [P] int32, the crossing pairs grouped by j
+            (pair indices, i increasing).
+        reaction: [P, 8] float64 scratch, one cache line a pair, written for crossing pairs
+            only: force (N) and torque (N m) of the pair on j, its overlap (m; 0 when not in
+            contact) and smaller radius (m).
         near_planes: [n] int64, bit p set when plane p was within reach of particle i at the
             build (gap below R_i + skin); the kernels visit only these planes (and those with
             history).
@@ -227,7 +257,9 @@ class PairTable(NamedTuple):
 
     start: np.ndarray
     partner: np.ndarray
-    reverse_pair: np.ndarray
+    split: np.ndarray
+    cross_start: np.ndarray
+    cross_pair: np.ndarray
     reaction: np.ndarray
     near_planes: np.ndarray
     planes_stale: np.ndarray
@@ -267,6 +299,7 @@ class NeighbourList:
         self.reverse_start = np.zeros(n + 1, np.int64)
         self.reverse_slot = np.zeros(0, np.int64)
         self.pair_out = PairTable(np.zeros(n + 1, np.int64), np.zeros(0, np.int32),
+                                  np.zeros(n, np.int64), np.zeros(n + 1, np.int64),
                                   np.zeros(0, np.int32), np.zeros((0, 8)), np.zeros(n, np.int64),
                                   np.ones(1, np.int64), np.array([self.skin_m]))
 
@@ -289,13 +322,13 @@ class NeighbourList:
             self.capacity = int(math.ceil(longest * CAPACITY_GROWTH))
         old = self.pair_out
         pairs = int(self.count.sum())
-        table = PairTable(np.empty(n + 1, np.int64), np.empty(pairs, np.int32),
-                          np.empty(pairs, np.int32),
+        table = PairTable(np.empty(n + 1, np.int64), np.empty(pairs, np.int32), old.split,
+                          old.cross_start, np.empty(pairs, np.int32),
                           old.reaction if len(old.reaction) == pairs else np.zeros((pairs, 8)),
                           old.near_planes, np.ones(1, np.int64), old.skin_m)
         self.reverse_slot = np.empty(pairs, np.int64)
-        _compact(self.neighbours, self.count, table.start, table.partner, self.reverse_start,
-                 self.reverse_slot, table.reverse_pair)
+        _compact(self.neighbours, self.count, table.start, table.partner, table.split,
+                 self.reverse_start, self.reverse_slot, table.cross_start, table.cross_pair)
         shear = np.empty((pairs, 3))
         roll = np.empty((pairs, 3))
         _remap_history(old.start, old.partner, self.shear, self.roll, table.start,

@@ -275,3 +275,37 @@ def test_output_that_would_not_fit_in_memory_is_refused(tmp_path):
     with pytest.raises(InputError) as error:
         run_dem_scenario(raw, tmp_path)
     assert error.value.path == "output.interval_s" and "GiB" in error.value.message
+
+
+def test_pair_reactions_balance_and_do_not_depend_on_the_thread_count():
+    # 5000 spheres (above PARALLEL_MIN_PARTICLES) in a jittered, compressed cluster with random
+    # velocities and spins, no walls, no gravity: the force kernel adds each reaction either in
+    # its block or in the gather pass (dem.neighbours.BLOCKS); both must reach j. Newton's
+    # third law then makes the total force and the total torque about the origin vanish up to
+    # round-off of the individual contact forces (1e-12 of their sum is ~1000 x double
+    # precision over ~15,000 contacts).
+    import numba
+
+    from dem.simulation import PARALLEL_MIN_PARTICLES
+
+    raw = heap(n_side=25, layers=8, jitter=0.005, seed=2)
+    rng = np.random.default_rng(5)
+    for p in raw["particles"]["explicit"]:
+        p["position_m"] = (np.array(p["position_m"]) * 0.9).tolist()  # overlaps of 2-3 % R
+        p["angular_velocity_radps"] = rng.uniform(-50, 50, 3).tolist()
+    raw.update(gravity_mps2=[0, 0, 0], walls=[], initial_overlap_ratio=0.05)
+    assert len(raw["particles"]["explicit"]) > PARALLEL_MIN_PARTICLES
+    states = []
+    for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+        numba.set_num_threads(threads)
+        sim = Simulation.from_dict(raw)
+        sim.step(3)
+        states.append(final_state(sim))
+        s = sim.state
+        scale = np.abs(s.force_N).sum()
+        assert scale > 0 and s.contact_count.sum() > 2 * sim.n_particles
+        np.testing.assert_allclose(s.force_N.sum(axis=0), 0.0, atol=1e-12 * scale)
+        torque = np.cross(s.position_m, s.force_N).sum(axis=0) + s.torque_Nm.sum(axis=0)
+        np.testing.assert_allclose(torque, 0.0, atol=1e-12 * scale * np.abs(s.position_m).max())
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    np.testing.assert_array_equal(states[0], states[1])
