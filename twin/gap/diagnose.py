@@ -304,18 +304,22 @@ def diagnose(train: list[Record], holdout: list[Record] | None = None,
                     "total_p_value": total_p_value(nominal),
                     "significant": significant(nominal)},
         "where": gap_table(nominal), "effects": [], "unavailable_effects": [],
+        "untestable_effects": [],
     }
     if not significant(nominal):
         result.update(verdict="no significant gap", effect="none", heldout=None,
                       confidence=_confidence(nominal))
         return result
     fits = []
+    measured = set().union(*(probe_kinds(r) for r in train))
     for name in names:
         effect = LIBRARY[name]
         if not effect.available:
             result["unavailable_effects"].append(name)
-            continue
-        fits.append(fit_effect(twin, train, effect))
+        elif not effect.touches & measured:
+            result["untestable_effects"].append(name)
+        else:
+            fits.append(fit_effect(twin, train, effect))
     fits.sort(key=lambda fit: fit.bic)
     result["effects"] = [fit.summary(d0, null, d0) for fit in fits]
     chosen = None

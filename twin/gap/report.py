@@ -67,6 +67,9 @@ def markdown(result: dict) -> str:
             residual = "significant" if e["residual_significant"] else "consistent"
             out.append(f"| {e['effect']} | {params} | {_fmt(e['delta_bic'], 4)} | "
                        f"{_fmt(e['share_removed'], 3)} | {residual} |")
+        if result["untestable_effects"]:
+            out.append(f"\nNo probe of these records responds to: "
+                       f"{', '.join(result['untestable_effects'])} (not fitted).")
         if result["unavailable_effects"]:
             out.append(f"\nNot available in this twin: {', '.join(result['unavailable_effects'])}.")
         if result["effect"] == "unexplained":
