@@ -48,7 +48,7 @@ dem:
       - -1.1357
       seed: 0
       settle_speed_mps: 0.000537
-      max_settle_s: 0.6
+      max_settle_s: 0.753
   walls:
   - type: plane
     name: terrain

@@ -46,17 +46,17 @@ dem:
       origin_m:
       - 1.692
       - 0.0
-      - -1.1577
+      - -1.1592
       seed: 0
       settle_speed_mps: 0.000537
-      max_settle_s: 0.6
+      max_settle_s: 1.457
   walls:
   - type: plane
     name: terrain
     point_m:
     - 0.0
     - 0.0
-    - -1.1577
+    - -1.1592
     normal:
     - 0.0
     - 0.0
@@ -66,7 +66,7 @@ dem:
     min_m:
     - 1.45
     - -0.12
-    - -1.1627
+    - -1.1642
     max_m:
     - 1.85
     - 0.12
@@ -88,7 +88,7 @@ twin:
   - type: translate
     name: approach
     joint: plunge
-    distance_m: 0.0015
+    distance_m: 0.003
     speed_mps: 0.1
     ramp_s: 0.005
     start_s: 0.0

@@ -67,7 +67,7 @@ GRAVITIES = {"1g": 9.81, "0p01g": 0.113}
 PARTICLE_MATERIALS = {"ysz": (0.6424, 0.154), "alumina": (0.6137, 0.2226)}
 """Particle–tool (Al 6061-T6) restitution and static friction (tables 4.29, 4.32)."""
 
-RETENTIONS = ("none", "labyrinth1", "labyrinth2", "labyrinth3", "grid")
+RETENTIONS = ("none", "grid", "labyrinth1", "labyrinth2", "labyrinth3")
 """Cup variants: no feature and concepts 1–4 (§4.3.2); each has its scene in the arm model."""
 
 RETENTION_GAIN_PCT = {"labyrinth1": (60.0, 60.0), "labyrinth2": (60.0, 65.0),
@@ -80,9 +80,6 @@ TEETH_LOWEST_Z_M = -1.1262
 BED_CENTRE_XY_M = (1.692, 0.0)
 """Bed centre under the cutters' free ends, which cut first (the cutters span x 1.686–1.718 m,
 y ±13.4 mm at home; inclined 30°, the lowest 6 mm of axis length reach 3 mm into the bed)."""
-
-BED_CLEARANCE_M = 0.0015
-"""Nominal bed top below the lowest tooth at zero plunge (no tooth starts inside a grain)."""
 
 CUP = {"length_m": 0.061, "width_m": 0.095, "height_m": 0.037, "wall_thickness_m": 0.001}
 """Collection cup of table 4.34 (dem.geometry.collection_cup defaults)."""
@@ -104,6 +101,7 @@ class CollectionSize:
     bed_length_m: float
     bed_width_m: float
     bed_depth_m: float
+    clearance_m: float
     approach_m: float
     soften: bool
     dt_10000rpm_s: float
@@ -116,21 +114,21 @@ class CollectionSize:
 SIZES = {
     "ci": CollectionSize(
         radius_m=0.0006, bed_length_m=0.030, bed_width_m=0.032, bed_depth_m=0.005,
-        approach_m=0.0045, soften=True, dt_10000rpm_s=2.5e-6,
+        clearance_m=0.0015, approach_m=0.0045, soften=True, dt_10000rpm_s=2.5e-6,
         spin_s={"1g": 0.12, "0p01g": 0.25}, duration_s={"1g": 0.18, "0p01g": 0.55},
         element_size_m=0.004,
         note="1.2 mm grains (Γ = 2.5), E = 0.1 GPa × (RPM/10000)², a 30 × 32 × 5 mm bed, "
              "teeth 3 mm deep by a fast approach; 4 mm guide and cup elements"),
     "study": CollectionSize(
         radius_m=0.0005, bed_length_m=0.050, bed_width_m=0.045, bed_depth_m=0.008,
-        approach_m=0.0055, soften=True, dt_10000rpm_s=2.0e-6,
+        clearance_m=0.0015, approach_m=0.0055, soften=True, dt_10000rpm_s=2.0e-6,
         spin_s={"1g": 0.5, "0p01g": 1.0}, duration_s={"1g": 0.7, "0p01g": 2.0},
         element_size_m=0.002,
         note="1 mm grains (table 4.31, Γ = 3), E = 0.1 GPa × (RPM/10000)², a 50 × 45 × 8 mm "
              "bed, teeth 4 mm deep by a fast approach; 2 mm guide and cup elements"),
     "full": CollectionSize(
         radius_m=0.0005, bed_length_m=0.075, bed_width_m=0.075, bed_depth_m=0.030,
-        approach_m=0.0015, soften=False, dt_10000rpm_s=2.0e-6,
+        clearance_m=0.003, approach_m=0.003, soften=False, dt_10000rpm_s=2.0e-6,
         spin_s={"1g": 5.1, "0p01g": 5.1}, duration_s={"1g": 5.6, "0p01g": 7.0},
         element_size_m=0.001,
         note="table 4.31: 187,500 grains of 1 mm in 75 × 75 × 30 mm, E = 0.1 GPa; table 4.30: "
@@ -169,9 +167,9 @@ def collection_scenario(size: str, gravity: str, speed_rpm: int, retention: str 
     s = SIZES[size]
     g = GRAVITIES[gravity]
     e_pt, mu_pt = PARTICLE_MATERIALS[material]
-    # nominal bed top BED_CLEARANCE_M below the teeth at zero plunge (a loosely settled bed
-    # stands up to a grain higher); the approach then puts them approach_m - clearance deep
-    floor_z = TEETH_LOWEST_Z_M - BED_CLEARANCE_M - s.bed_depth_m
+    # nominal bed top clearance_m below the teeth at zero plunge (a loosely settled bed stands
+    # higher); the approach then puts them approach_m - clearance_m deep
+    floor_z = TEETH_LOWEST_Z_M - s.clearance_m - s.bed_depth_m
     settle_scale = math.sqrt(9.81 / g)  # pouring and settling times grow as 1/sqrt(g)
     spin_s, duration_s = s.spin_s[gravity], s.duration_s[gravity]
     approach_s = s.approach_m / APPROACH_SPEED_MPS
@@ -194,10 +192,11 @@ def collection_scenario(size: str, gravity: str, speed_rpm: int, retention: str 
             "length_m": s.bed_length_m, "width_m": s.bed_width_m, "height_m": s.bed_depth_m,
             "radius_m": s.radius_m, "material": material, "wall_material": "al6061",
             "origin_m": [*BED_CENTRE_XY_M, round(floor_z, 6)], "seed": 0,
-            # settled at the scenario's gravity (dem.beds); the column falls in ~0.3 s at
-            # 0.113 m/s^2, and rattlers at 1 % g come to rest only slowly: capped at 0.6 s
+            # settled at the scenario's gravity (dem.beds); rattlers at 1 % g come to rest only
+            # slowly: cut at 0.6 s or at twice the time to fall one bed depth, if longer
             "settle_speed_mps": round(0.005 / settle_scale, 6),
-            "max_settle_s": min(0.6, round(0.3 * settle_scale, 3))}},
+            "max_settle_s": round(max(min(0.6, 0.3 * settle_scale),
+                                      2.0 * math.sqrt(2.0 * s.bed_depth_m / g)), 3)}},
         # the terrain under the bed; no side walls (they would stand in the flow)
         "walls": [{"type": "plane", "name": "terrain", "point_m": [0.0, 0.0, round(floor_z, 6)],
                    "normal": [0.0, 0.0, 1.0], "material": "al6061"}],
@@ -270,10 +269,8 @@ def _case(study: str, size: str, **case) -> dict:
                   "cup at 1 g", "§4.3.2, table 4.36: YSZ collection 1-4 %, better at lower "
                   "speed"),
     }[study]
-    raw = collection_scenario(size, gravity, rpm,
-                              None if study == "free_flow" else case.get("retention", "grid"
-                                                                         if study == "speed"
-                                                                         else "none"),
+    retention = case.get("retention", "grid" if study == "speed" else "none")
+    raw = collection_scenario(size, gravity, rpm, None if study == "free_flow" else retention,
                               case.get("material", "ysz"), name, what[1])
     raw["description"] = (f"{what[0]} at {GRAVITIES[gravity]} m/s^2 and {rpm} RPM; {size} "
                           f"size: {s.note}. Generated by twin/collection_studies.py.")
@@ -286,8 +283,8 @@ CASES = {
     "free_flow": [{"gravity": "1g", "rpm": 10000}, {"gravity": "0p01g", "rpm": 2000}],
     "speed": [{"material": m, "rpm": rpm} for m in PARTICLE_MATERIALS for rpm in (10000, 6000)],
 }
-"""Cases of every study (``retention_none`` is the same run as ``collection_0p01g``'s cup at
-the 0.01 g row, kept under both names so each study is complete on its own)."""
+"""Cases of every study. ``retention_none`` and ``collection_0p01g_2000rpm`` are the same run,
+kept under both names so each study is complete on its own (:func:`report` runs it once)."""
 
 GENERATED = {file_name(study, size, **case): (study, size, case)
              for study, cases in CASES.items() for case in cases for size in SIZES}
@@ -575,11 +572,16 @@ def report(size: str, out_dir: Path, seeds: int = 1, studies=tuple(CASES)) -> di
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     results: dict = {"size": size, "seeds": seeds}
+    done: dict[str, list[dict]] = {}  # identical physics (collection 1 % g = retention none)
     for study in studies:
         results[study] = {}
         for label, file in study_cases(study, size).items():
             started = time.perf_counter()
-            runs = [run_case(scenario(file), seed) for seed in range(seeds)]
+            raw = scenario(file)
+            key = json.dumps([raw["dem"], raw["twin"]], sort_keys=True)
+            if key not in done:
+                done[key] = [run_case(raw, seed) for seed in range(seeds)]
+            runs = done[key]
             wall = time.perf_counter() - started
             if study == "free_flow":
                 keep = ("flow", "guide", "flow_samples", "mobilised")
