@@ -3,7 +3,7 @@ kind: twin
 name: scoop_sample_chain_0p01g_full
 description: "Ultrasonic scoop sample chain at 0.113 m/s\xB2 with 1.15 % arm stiffness and the gravity-scaled\
   \ disturbances; full size: table 4.39: 1 mm grains (\u0393 = 6), E = 0.1 GPa; table 4.37: 5e-6 s step;\
-  \ bed 30 mm deep, 75 mm wide."
+  \ bed 30 mm deep, 75 mm wide (from 10 mm beside the scoop to \u221265 mm)."
 reference: "\xA74.4.2 case study 3 (tables 4.37-4.41): total loss > 95 %"
 dem:
   gravity_mps2:
@@ -38,15 +38,15 @@ dem:
     rolling_friction: 0.005
   particles:
     bed:
-      length_m: 0.12
+      length_m: 0.062000000000000055
       width_m: 0.075
       height_m: 0.03
       radius_m: 0.0005
       material: particle
       wall_material: al6061
       origin_m:
-      - 0.925
-      - 0.0
+      - 0.896
+      - -0.0275
       - -0.0335
       seed: 0
       settle_speed_mps: 0.000537
@@ -64,20 +64,9 @@ dem:
     - 1.0
     material: al6061
   - type: plane
-    name: channel_back
-    point_m:
-    - 0.865
-    - 0.0
-    - 0.0
-    normal:
-    - 1.0
-    - 0.0
-    - 0.0
-    material: al6061
-  - type: plane
     name: channel_front
     point_m:
-    - 0.985
+    - 0.927
     - 0.0
     - 0.0
     normal:
@@ -89,32 +78,129 @@ dem:
     name: channel_right
     point_m:
     - 0.0
-    - -0.0375
+    - -0.065
     - 0.0
     normal:
     - 0.0
     - 1.0
     - 0.0
     material: al6061
-  - type: plane
-    name: channel_left
-    point_m:
-    - 0.0
-    - 0.0375
-    - 0.0
-    normal:
-    - 0.0
-    - -1.0
-    - 0.0
+  - type: mesh
+    name: channel_back
     material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.055861436
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.863
+    - -0.0275
+    - -0.038
+    quaternion_wxyz:
+    - 0.653281482438
+    - 0.270598050073
+    - 0.653281482438
+    - 0.270598050073
+  - type: mesh
+    name: channel_left
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.046669048
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.896
+    - 0.01
+    - -0.0315
+    quaternion_wxyz:
+    - 0.653281482438
+    - -0.653281482438
+    - 0.270598050073
+    - 0.270598050073
+  - type: mesh
+    name: chamber_back
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.026162951
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.768
+    - 0.03
+    - -0.017
+    quaternion_wxyz:
+    - 0.653281482438
+    - 0.270598050073
+    - 0.653281482438
+    - 0.270598050073
+  - type: mesh
+    name: chamber_front
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.026162951
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.88
+    - 0.03
+    - -0.017
+    quaternion_wxyz:
+    - 0.653281482438
+    - 0.270598050073
+    - 0.653281482438
+    - 0.270598050073
+  - type: mesh
+    name: chamber_right
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.080610173
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.825
+    - 0.014
+    - -0.0555
+    quaternion_wxyz:
+    - 0.653281482438
+    - -0.653281482438
+    - 0.270598050073
+    - 0.270598050073
+  - type: mesh
+    name: chamber_left
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.080610173
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.825
+    - 0.044
+    - -0.0555
+    quaternion_wxyz:
+    - 0.653281482438
+    - -0.653281482438
+    - 0.270598050073
+    - 0.270598050073
   domain:
     min_m:
-    - 0.855
-    - -0.0475
+    - 0.7
+    - -0.075
     - -0.043500000000000004
     max_m:
-    - 0.995
-    - 0.0475
+    - 0.937
+    - 0.054
     - 0.25
 twin:
   model:
@@ -158,29 +244,33 @@ twin:
     start_s: with_previous
   - type: rotate
     name: move_to_lander
-    joint: shoulder_pitch_joint
-    angle_deg: -14.579763
-    rate_degps: 3.64494075
+    joint: shoulder_yaw_joint
+    angle_deg: 1.806817
+    rate_degps: 0.45170425
     start_s: after_previous
+  - type: rotate
+    name: move_to_lander_shoulder
+    joint: shoulder_pitch_joint
+    angle_deg: 5.220361
+    rate_degps: 1.30509025
+    start_s: with_previous
   - type: rotate
     name: move_to_lander_elbow
     joint: elbow_joint
-    angle_deg: 29.357066
-    rate_degps: 7.3392665
+    angle_deg: -10.102935
+    rate_degps: 2.52573375
     start_s: with_previous
   - type: rotate
     name: move_to_lander_scoop
     joint: scoop_wrist_joint
-    angle_deg: -14.777303
-    rate_degps: 3.69432575
+    angle_deg: 4.882574
+    rate_degps: 1.2206435
     start_s: with_previous
   - type: rotate
     name: deposit
     joint: scoop_wrist_joint
     angle_deg: 40.0
     rate_degps: 5.0
-  hold_joints:
-  - shoulder_yaw_joint
   duration_s: 29.0
   effects:
     disturbances:

@@ -2,17 +2,17 @@
 kind: twin
 name: scoop_sample_chain_0p1g
 description: "Ultrasonic scoop sample chain at 0.981 m/s\xB2 with 10 % arm stiffness and the gravity-scaled\
-  \ disturbances; ci size: ends with the move to lander (the deposit of the 0.1 g chain blew up at 21.06\
-  \ s with these soft grains: to be fixed); 2.4 mm grains: resolution \u0393 = 6 mm scoop height / 2.4\
-  \ mm = 2.5 (eq. 4.22, the lowest allowed); E = 1 MPa (1/100 of table 4.39) for a 1e-4 s step (0.28 of\
-  \ the Rayleigh step); 2 ms MuJoCo step, 35 Hz servos (2\u03C0 f dt = 0.44 < 0.5)."
+  \ disturbances; ci size: 2.4 mm grains: resolution \u0393 = 6 mm scoop height / 2.4 mm = 2.5 (eq. 4.22,\
+  \ the lowest allowed); E = 1 MPa (1/100 of table 4.39) for a 1.25e-4 s step (0.34 of the Rayleigh step,\
+  \ the fraction of table 4.37's 5e-6 s for table 4.39's grain); 2 ms MuJoCo step, 35 Hz servos (2\u03C0\
+  \ f dt = 0.44 < 0.5)."
 reference: "\xA74.4.2 case study 2 (tables 4.37-4.41): total loss about 25 %"
 dem:
   gravity_mps2:
   - 0.0
   - 0.0
   - -0.981
-  dt_s: 0.0001
+  dt_s: 0.000125
   restitution_mode: exact
   initial_overlap_ratio: 0.05
   blowup_overlap_ratio: 0.4
@@ -40,14 +40,14 @@ dem:
     rolling_friction: 0.005
   particles:
     bed:
-      length_m: 0.12
+      length_m: 0.062000000000000055
       width_m: 0.02
       height_m: 0.01
       radius_m: 0.0012
       material: particle
       wall_material: al6061
       origin_m:
-      - 0.925
+      - 0.896
       - 0.0
       - -0.0135
       seed: 0
@@ -66,20 +66,9 @@ dem:
     - 1.0
     material: al6061
   - type: plane
-    name: channel_back
-    point_m:
-    - 0.865
-    - 0.0
-    - 0.0
-    normal:
-    - 1.0
-    - 0.0
-    - 0.0
-    material: al6061
-  - type: plane
     name: channel_front
     point_m:
-    - 0.985
+    - 0.927
     - 0.0
     - 0.0
     normal:
@@ -98,25 +87,122 @@ dem:
     - 1.0
     - 0.0
     material: al6061
-  - type: plane
-    name: channel_left
-    point_m:
-    - 0.0
-    - 0.01
-    - 0.0
-    normal:
-    - 0.0
-    - -1.0
-    - 0.0
+  - type: mesh
+    name: channel_back
     material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.016970563
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.863
+    - 0.0
+    - -0.0105
+    quaternion_wxyz:
+    - 0.653281482438
+    - 0.270598050073
+    - 0.653281482438
+    - 0.270598050073
+  - type: mesh
+    name: channel_left
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.046669048
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.896
+    - 0.01
+    - -0.0315
+    quaternion_wxyz:
+    - 0.653281482438
+    - -0.653281482438
+    - 0.270598050073
+    - 0.270598050073
+  - type: mesh
+    name: chamber_back
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.022627417
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.768
+    - 0.03
+    - -0.0145
+    quaternion_wxyz:
+    - 0.653281482438
+    - 0.270598050073
+    - 0.653281482438
+    - 0.270598050073
+  - type: mesh
+    name: chamber_front
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.022627417
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.88
+    - 0.03
+    - -0.0145
+    quaternion_wxyz:
+    - 0.653281482438
+    - 0.270598050073
+    - 0.653281482438
+    - 0.270598050073
+  - type: mesh
+    name: chamber_right
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.080610173
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.825
+    - 0.014
+    - -0.0555
+    quaternion_wxyz:
+    - 0.653281482438
+    - -0.653281482438
+    - 0.270598050073
+    - 0.270598050073
+  - type: mesh
+    name: chamber_left
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.080610173
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.825
+    - 0.044
+    - -0.0555
+    quaternion_wxyz:
+    - 0.653281482438
+    - -0.653281482438
+    - 0.270598050073
+    - 0.270598050073
   domain:
     min_m:
-    - 0.855
+    - 0.7
     - -0.02
     - -0.0235
     max_m:
-    - 0.995
-    - 0.02
+    - 0.937
+    - 0.054
     - 0.25
 twin:
   model:
@@ -160,30 +246,34 @@ twin:
     start_s: with_previous
   - type: rotate
     name: move_to_lander
-    joint: shoulder_pitch_joint
-    angle_deg: -14.579763
-    rate_degps: 3.64494075
+    joint: shoulder_yaw_joint
+    angle_deg: 1.806817
+    rate_degps: 0.45170425
     start_s: after_previous
+  - type: rotate
+    name: move_to_lander_shoulder
+    joint: shoulder_pitch_joint
+    angle_deg: 5.220361
+    rate_degps: 1.30509025
+    start_s: with_previous
   - type: rotate
     name: move_to_lander_elbow
     joint: elbow_joint
-    angle_deg: 29.357066
-    rate_degps: 7.3392665
+    angle_deg: -10.102935
+    rate_degps: 2.52573375
     start_s: with_previous
   - type: rotate
     name: move_to_lander_scoop
     joint: scoop_wrist_joint
-    angle_deg: -14.777303
-    rate_degps: 3.69432575
+    angle_deg: 4.882574
+    rate_degps: 1.2206435
     start_s: with_previous
   - type: rotate
     name: deposit
     joint: scoop_wrist_joint
     angle_deg: 40.0
     rate_degps: 5.0
-  hold_joints:
-  - shoulder_yaw_joint
-  duration_s: 20.0
+  duration_s: 29.0
   effects:
     disturbances:
       enabled: true

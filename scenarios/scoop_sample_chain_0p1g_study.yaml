@@ -37,14 +37,14 @@ dem:
     rolling_friction: 0.005
   particles:
     bed:
-      length_m: 0.12
+      length_m: 0.062000000000000055
       width_m: 0.02
       height_m: 0.012
       radius_m: 0.0008
       material: particle
       wall_material: al6061
       origin_m:
-      - 0.925
+      - 0.896
       - 0.0
       - -0.0155
       seed: 0
@@ -63,20 +63,9 @@ dem:
     - 1.0
     material: al6061
   - type: plane
-    name: channel_back
-    point_m:
-    - 0.865
-    - 0.0
-    - 0.0
-    normal:
-    - 1.0
-    - 0.0
-    - 0.0
-    material: al6061
-  - type: plane
     name: channel_front
     point_m:
-    - 0.985
+    - 0.927
     - 0.0
     - 0.0
     normal:
@@ -95,25 +84,122 @@ dem:
     - 1.0
     - 0.0
     material: al6061
-  - type: plane
-    name: channel_left
-    point_m:
-    - 0.0
-    - 0.01
-    - 0.0
-    normal:
-    - 0.0
-    - -1.0
-    - 0.0
+  - type: mesh
+    name: channel_back
     material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.016970563
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.863
+    - 0.0
+    - -0.0105
+    quaternion_wxyz:
+    - 0.653281482438
+    - 0.270598050073
+    - 0.653281482438
+    - 0.270598050073
+  - type: mesh
+    name: channel_left
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.046669048
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.896
+    - 0.01
+    - -0.0315
+    quaternion_wxyz:
+    - 0.653281482438
+    - -0.653281482438
+    - 0.270598050073
+    - 0.270598050073
+  - type: mesh
+    name: chamber_back
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.022627417
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.768
+    - 0.03
+    - -0.0145
+    quaternion_wxyz:
+    - 0.653281482438
+    - 0.270598050073
+    - 0.653281482438
+    - 0.270598050073
+  - type: mesh
+    name: chamber_front
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.022627417
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.88
+    - 0.03
+    - -0.0145
+    quaternion_wxyz:
+    - 0.653281482438
+    - 0.270598050073
+    - 0.653281482438
+    - 0.270598050073
+  - type: mesh
+    name: chamber_right
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.080610173
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.825
+    - 0.014
+    - -0.0555
+    quaternion_wxyz:
+    - 0.653281482438
+    - -0.653281482438
+    - 0.270598050073
+    - 0.270598050073
+  - type: mesh
+    name: chamber_left
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.080610173
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 0.825
+    - 0.044
+    - -0.0555
+    quaternion_wxyz:
+    - 0.653281482438
+    - -0.653281482438
+    - 0.270598050073
+    - 0.270598050073
   domain:
     min_m:
-    - 0.855
+    - 0.7
     - -0.02
     - -0.025500000000000002
     max_m:
-    - 0.995
-    - 0.02
+    - 0.937
+    - 0.054
     - 0.25
 twin:
   model:
@@ -157,29 +243,33 @@ twin:
     start_s: with_previous
   - type: rotate
     name: move_to_lander
-    joint: shoulder_pitch_joint
-    angle_deg: -14.579763
-    rate_degps: 3.64494075
+    joint: shoulder_yaw_joint
+    angle_deg: 1.806817
+    rate_degps: 0.45170425
     start_s: after_previous
+  - type: rotate
+    name: move_to_lander_shoulder
+    joint: shoulder_pitch_joint
+    angle_deg: 5.220361
+    rate_degps: 1.30509025
+    start_s: with_previous
   - type: rotate
     name: move_to_lander_elbow
     joint: elbow_joint
-    angle_deg: 29.357066
-    rate_degps: 7.3392665
+    angle_deg: -10.102935
+    rate_degps: 2.52573375
     start_s: with_previous
   - type: rotate
     name: move_to_lander_scoop
     joint: scoop_wrist_joint
-    angle_deg: -14.777303
-    rate_degps: 3.69432575
+    angle_deg: 4.882574
+    rate_degps: 1.2206435
     start_s: with_previous
   - type: rotate
     name: deposit
     joint: scoop_wrist_joint
     angle_deg: 40.0
     rate_degps: 5.0
-  hold_joints:
-  - shoulder_yaw_joint
   duration_s: 29.0
   effects:
     disturbances:

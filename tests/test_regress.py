@@ -1,10 +1,11 @@
 """Ci-size studies and ``twin regress``: trends of §4.4, accounting, mutation checks.
 
-The three scoop-chain runs (seed 0) are made once for the module; the two mutation runs are
-the 0.1 g chain with a changed particle-tool restitution (must move the figures) and with a
-changed output interval (must not). The tests that run chains need the measured baseline
-``regress/baseline.json`` and are skipped until it is committed (see docs/studies.md: the ci
-chain loses 85 % in the move to lander at 1 g and blows up there at 0.1 and 0.01 g).
+The ci studies of every registered module (``twin.regress.registry``: the scoop chains and the
+Dual-Rasp collection studies) run once for the module, seed 0: the same runs ``twin regress``
+makes, so `test_regress_passes_on_the_committed_baseline` is ``twin regress`` inside the test
+command. The two mutation runs are the 1 g scoop chain (:data:`MUTATED`) with a changed
+particle-tool restitution (must move the figures) and with a changed output interval (must not).
+All of them share one pool of :data:`JOBS` processes.
 """
 
 import math
@@ -14,15 +15,38 @@ import yaml
 
 from twin import regress, studies
 
+JOBS = 2
+"""Study runs in parallel (CI has 2 cores)."""
+
+MUTATED = "scoop_1g"
+"""The scoop chain of the mutation checks."""
 
 needs_baseline = pytest.mark.skipif(
     not regress.BASELINE_FILE.is_file(),
-    reason="regress/baseline.json not measured yet (python -m twin.regress --update)")
+    reason="regress/baseline.json not measured yet (twin regress --update)")
+
+
+MUTATIONS = {"restitution": "dem.pairs.1.restitution=0.9",  # e_pt 0.5 -> 0.9 (table 4.40 top)
+             "record_every": "twin.coupling.record_every=7"}  # recording every 7 steps, not 10
 
 
 @pytest.fixture(scope="module")
-def chains():
-    return {name: studies.run_ci_study(name, seed=0) for name in studies.CI_STUDIES}
+def runs():
+    # every registered study at seed 0 and the two mutations, all in one pool of JOBS processes
+    names = list(regress.registry())
+    points = [(name, 0, []) for name in names] + [(MUTATED, 0, [o]) for o in MUTATIONS.values()]
+    results = regress.run_points(points, JOBS, regress.run_study)
+    return dict(zip(names + list(MUTATIONS), results))
+
+
+@pytest.fixture(scope="module")
+def chains(runs):
+    return {name: runs[name] for name in regress.registry()}
+
+
+@pytest.fixture(scope="module")
+def mutated(runs):
+    return {kind: regress.figures_of(MUTATED, runs[kind]) for kind in MUTATIONS}
 
 
 @pytest.fixture(scope="module")
@@ -44,40 +68,63 @@ def test_ci_scenarios_keep_resolution_gamma():
         assert 0.006 / (2 * size.radius_m) >= 2.5 - 1e-12
 
 
-def test_channel_covers_the_scoop_path():
-    # The bed channel's plane walls must never cut the scoop (they would crush the grains it
-    # carries): over the whole MuJoCo-only chain the scoop mesh stays 2 grain radii inside them.
+def test_walls_never_cut_the_scoop():
+    # The bed channel's and the chamber's walls must never cut the scoop (they would crush the
+    # grains it carries): over the whole MuJoCo-only chain at 0.01 g (the largest disturbances)
+    # the scoop mesh stays 2 grain radii off every wall plate's box and inside the two planes,
+    # and the domain reaches 2 cm behind it and beside it (towards the chamber).
     import mujoco
     import numpy as np
 
-    from dem.geometry import curved_scoop
+    from dem import geometry
     from dem.schema import load
     from twin.twin_config import TwinConfig
     from twin.twin_run import TwinRun
 
-    raw = studies.scoop_chain_scenario("0p01g", "ci")  # the largest disturbances
+    raw = studies.scoop_chain_scenario("0p01g", "ci")
     raw["twin"]["gravity_mps2"] = raw["dem"]["gravity_mps2"]  # scales them without a DEM
     run = TwinRun(load(TwinConfig, raw["twin"], "twin"), None)
-    vertices = curved_scoop().vertices
-    extent = []
+    clearance = 2 * studies.SCOOP_SIZES["ci"].radius_m
+    boxes = {}
+    for wall in raw["dem"]["walls"]:
+        if wall["type"] == "mesh":
+            rotation = np.zeros(9)
+            mujoco.mju_quat2Mat(rotation, np.array(wall["quaternion_wxyz"]))
+            world = (geometry.build(wall["generator"], wall["params"]).vertices
+                     @ rotation.reshape(3, 3).T + wall["position_m"])
+            boxes[wall["name"]] = (world.min(axis=0) - clearance, world.max(axis=0) + clearance)
+    assert len(boxes) == 6
+    planes = {w["name"]: w for w in raw["dem"]["walls"] if w["type"] == "plane"}
+    vertices = geometry.curved_scoop().vertices
+    cut, low, high = [], np.full(3, np.inf), np.full(3, -np.inf)
 
     def hook(time_s, steps, n):
         position, quaternion, _, _ = run.coupler.frames()
         rotation = np.zeros(9)
         mujoco.mju_quat2Mat(rotation, quaternion[0])
         world = vertices @ rotation.reshape(3, 3).T + position[0]
-        extent.append((world[:, 0].min(), world[:, 0].max()))
+        np.minimum(low, world.min(axis=0), out=low)
+        np.maximum(high, world.max(axis=0), out=high)
+        for name, (lo, hi) in boxes.items():
+            if np.all((world >= lo) & (world <= hi), axis=1).any():
+                cut.append((name, time_s))
+        for name, plane in planes.items():
+            gap = ((world - plane["point_m"]) @ plane["normal"]).min()
+            if gap < clearance and name != "ground":
+                cut.append((name, time_s))
 
     run.run(None, hook)
-    x0, x1 = studies.CHANNEL_X_M
-    clearance = 2 * studies.SCOOP_SIZES["ci"].radius_m
-    assert min(e[0] for e in extent) >= x0 + clearance
-    assert max(e[1] for e in extent) <= x1 - clearance
+    assert run.data.time >= studies.CHAIN_END_S - 1e-9  # the whole chain, deposit included
+    assert not cut, cut[:5]
+    domain = raw["dem"]["domain"]
+    assert domain["min_m"][0] <= low[0] - 0.02 and domain["max_m"][1] >= high[1] + 0.02, (
+        domain, low, high)
 
 
 @needs_baseline
 def test_every_particle_accounted_in_every_phase(chains):
-    for name, result in chains.items():
+    for name in studies.CI_STUDIES:
+        result = chains[name]
         for label, row in result["accounting"].items():
             classes = ("in_scoop", "delivered", "in_flight", "lost", "in_bed")
             assert sum(row[c] for c in classes) == row["total"] == result["n_particles"], (
@@ -99,35 +146,33 @@ def test_scoop_loss_rises_as_gravity_falls(chains):
     loss = [chains[n]["total_loss_pct"] for n in ("scoop_1g", "scoop_0p1g", "scoop_0p01g")]
     assert loss[0] <= loss[1] <= loss[2], loss
     assert loss[2] - loss[0] >= 30.0, loss
-    for result in chains.values():
-        assert result["sample_particles"] >= 10  # the scoop did collect a sample
+    for name in studies.CI_STUDIES:
+        assert chains[name]["sample_particles"] >= 10  # the scoop did collect a sample
 
 
 @needs_baseline
 def test_regress_passes_on_the_committed_baseline(chains, baseline):
+    # twin regress: every registered study's figures are in the baseline and within tolerance.
     measured = {}
     for name, result in chains.items():
-        measured.update({f"{name}.{k}": v
-                         for k, v in studies.regression_figures(result).items()})
+        measured.update(regress.figures_of(name, result))
     rows = regress.compare(baseline, measured)
+    print(regress.format_table(rows))
     assert rows and all(r["ok"] for r in rows), regress.format_table(rows)
 
 
 @needs_baseline
-def test_mutation_of_particle_tool_restitution_fails_regress(baseline):
+def test_mutation_of_particle_tool_restitution_fails_regress(mutated, baseline):
     # e_pt 0.5 -> 0.9 (top of the table 4.40 range): grains bounce off the scoop instead of
     # settling in it; the figures must move beyond the seed-scatter tolerance.
-    pair = "dem.pairs.1.restitution=0.9"
-    measured = regress.study_figures("scoop_0p1g", 0, [pair])
-    rows = regress.compare(baseline, measured)
-    assert any(not r["ok"] for r in rows), regress.format_table(rows)
+    rows = regress.compare(baseline, mutated["restitution"])
+    assert rows and any(not r["ok"] for r in rows), regress.format_table(rows)
 
 
 @needs_baseline
-def test_output_interval_does_not_move_regress(baseline):
+def test_output_interval_does_not_move_regress(mutated, baseline):
     # Recording every 7 MuJoCo steps instead of 10 changes no physics: every figure stays.
-    measured = regress.study_figures("scoop_0p1g", 0, ["twin.coupling.record_every=7"])
-    rows = regress.compare(baseline, measured)
+    rows = regress.compare(baseline, mutated["record_every"])
     assert rows and all(r["ok"] for r in rows), regress.format_table(rows)
 
 
@@ -142,6 +187,10 @@ def test_regress_table_flags_a_moved_figure():
     assert math.isclose(moved["scoop_1g.total_loss_pct"]["delta"], -50.0)
     assert moved["scoop_1g.collection_pct"]["ok"]  # 3 points within a tolerance of 5
     assert regress.format_table(rows).count("MOVED") == 1
+    # a figure the baseline lacks (a study registered after it was measured) fails as NEW
+    rows = regress.compare(baseline, {"scoop_1g.total_loss_pct": 52.0, "new_study.x_pct": 1.0})
+    assert [r["ok"] for r in rows] == [True, False]
+    assert regress.format_table(rows).count("NEW") == 1
 
 
 def test_bad_baseline_is_a_clear_error(tmp_path):

@@ -13,35 +13,35 @@ sizes only in the size parameters of :data:`SCOOP_SIZES`. The files are complete
 
 **Ultrasonic scoop sample chain (§4.4, tables 4.37–4.41).** IBARM carries the curved scoop
 (20 × 8 × 6 mm; its mesh is open at +x of the scoop frame, the mouth, where the model's
-``scoop_tip_site`` sits, and closed at −x) through: ``pre_tilt`` (wrist +8.5°), ``deploy`` (shoulder
-pitch lowers the tilted scoop 5.5 mm into the bed, which starts 1 mm under the scoop of the home
-pose), ``scooping`` (wrist −17° at 2.5 °/s on the 10 cm radius, mouth first through the lowest
-point, ending mouth-up), ``ascend`` (40 mm up at
-10 mm/s), ``move_to_lander`` (40 mm along +x at 10 mm/s; table 4.38 gives no direction, +x keeps
-the bed channel shortest) and ``deposit`` (wrist +40° at 5 °/s, pouring over the mouth), then a
-rest to the 29 s of table 4.37. Ascend and move are straight lines of
-the scoop cavity centre at constant tool orientation: they are realised on shoulder pitch, elbow
-and wrist together (three phases of equal timing; the angles are solved on the MJCF kinematics,
-:func:`straight_move_angles_deg`). The gravity-scaled disturbances of table 4.41 (eq. 4.31–4.32,
-stiffness ∝ g) displace the cavity centre through shoulder pitch, yaw and elbow, each starting
-upwards (φ = π in eq. 4.31, which the dissertation leaves open): at 0.01 g the ascend line is
-±18 mm at 0.35 Hz, and starting downwards would drive the scoop, still in the bed, onto the
-ground of the shallow ci bed.
-Gravity 9.81 / 0.981 / 0.113 m/s² with 100 / 10 / 1 % arm stiffness (0.981, not table 4.38's
-0.918, which is not 10 % of 9.81).
+``scoop_tip_site`` sits, and closed at −x) through: ``pre_tilt`` (wrist +8.5°), ``deploy``
+(shoulder pitch lowers the tilted scoop 5.5 mm into the bed, which starts 1 mm under the scoop of
+the home pose), ``scooping`` (wrist −17° at 2.5 °/s on the 10 cm radius, mouth first through the
+lowest point, ending mouth-up), ``ascend`` (40 mm up at 10 mm/s), ``move_to_lander`` (40 mm at
+10 mm/s diagonally back and sideways to the instrument chamber beside the bed,
+:data:`MOVE_TO_LANDER_M`) and ``deposit`` (wrist +40° at 5 °/s, pouring over the mouth into the
+chamber, :data:`CHAMBER_X_M`), then a rest to the 29 s of table 4.37. Ascend and the move's
+back component are straight lines of the scoop cavity centre at constant tool orientation,
+realised on shoulder pitch, elbow and wrist together (phases of equal timing; the angles are
+solved on the MJCF kinematics, :func:`straight_move_angles_deg`); the sideways component is the
+shoulder yaw. The gravity-scaled disturbances of table 4.41 (eq. 4.31–4.32, stiffness ∝ g)
+displace the cavity centre through shoulder pitch, yaw and elbow, each starting upwards (φ = π
+in eq. 4.31, which the dissertation leaves open): at 0.01 g the ascend line is ±18 mm at
+0.35 Hz, and starting downwards would drive the scoop, still in the bed, onto the ground of the
+shallow ci bed. Gravity 9.81 / 0.981 / 0.113 m/s² with 100 / 10 / 1 % arm stiffness (0.981, not
+table 4.38's 0.918, which is not 10 % of 9.81).
 
-The bed fills a channel of four plane walls (x along the scoop path; 20 mm wide at ci size:
-the 8 mm scoop with 2.5 grains' clearance each side) whose length covers the whole path of the
-scoop, so the bed cannot slump away and no wall lies across the scoop's path.
+The bed fills a channel (x along the scoop path; 20 mm wide at ci size: the 8 mm scoop with 2.5
+grains' clearance each side) that covers the scooping path, so the bed cannot slump away; the
+walls the scoop passes over are low plates (:data:`CHANNEL_X_M`), and beside it lies the chamber.
 
 Accounting (:func:`chain_figures`): the *sample* is what lies in the scoop cavity at the end of
 scooping. Every particle is, at every phase boundary, in exactly one class: ``in_scoop`` (inside
-the cavity box), ``delivered`` (a sample grain that left the scoop during deposit and lies under
-the scoop's mouth at the end of deposit, in the inlet footprint), ``lost`` (a sample grain elsewhere, not in
-flight), ``in_flight`` (no contact, not in the scoop, not delivered) or ``in_bed`` (never in the
-sample, in contact). Loss of a phase = sample grains that left the scoop in that phase and were
-not delivered, over the sample; total loss = sample not in the scoop and not delivered at the
-end. Collection = sample mass over the mass the scoop's cavity holds when full (packing 0.58).
+the cavity box), ``delivered`` (a sample grain that left the scoop during deposit and lies in
+the instrument chamber at the end), ``lost`` (a sample grain elsewhere, not in flight),
+``in_flight`` (no contact, not in the scoop, not delivered) or ``in_bed`` (never in the sample,
+in contact). Loss of a phase = sample grains that left the scoop in that phase and were not
+delivered, over the sample; total loss = sample not in the scoop and not delivered at the end.
+Collection = sample mass over the mass the scoop's cavity holds when full (packing 0.58).
 """
 
 from __future__ import annotations
@@ -88,12 +88,12 @@ class ScoopSize:
 
 SCOOP_SIZES = {
     "ci": ScoopSize(
-        radius_m=0.0012, youngs_modulus_Pa=1.0e6, dem_dt_s=1.0e-4, mujoco_dt_s=2.0e-3,
-        servo_frequency_hz=35.0, bed_depth_m=0.010, channel_width_m=0.020, duration_s=20.0,
-        note="ends with the move to lander (the deposit of the 0.1 g chain blew up at 21.06 s "
-             "with these soft grains: to be fixed); 2.4 mm grains: resolution Γ = 6 mm scoop height / 2.4 mm = 2.5 (eq. 4.22, the "
-             "lowest allowed); E = 1 MPa (1/100 of table 4.39) for a 1e-4 s step (0.28 of "
-             "the Rayleigh step); 2 ms MuJoCo step, 35 Hz servos (2π f dt = 0.44 < 0.5)"),
+        radius_m=0.0012, youngs_modulus_Pa=1.0e6, dem_dt_s=1.25e-4, mujoco_dt_s=2.0e-3,
+        servo_frequency_hz=35.0, bed_depth_m=0.010, channel_width_m=0.020, duration_s=CHAIN_END_S,
+        note="2.4 mm grains: resolution Γ = 6 mm scoop height / 2.4 mm = 2.5 (eq. 4.22, the "
+             "lowest allowed); E = 1 MPa (1/100 of table 4.39) for a 1.25e-4 s step (0.34 of "
+             "the Rayleigh step, the fraction of table 4.37's 5e-6 s for table 4.39's grain); "
+             "2 ms MuJoCo step, 35 Hz servos (2π f dt = 0.44 < 0.5)"),
     "study": ScoopSize(
         radius_m=0.0008, youngs_modulus_Pa=1.0e6, dem_dt_s=5.0e-5, mujoco_dt_s=1.0e-3,
         servo_frequency_hz=70.0, bed_depth_m=0.012, channel_width_m=0.020, duration_s=CHAIN_END_S,
@@ -102,7 +102,7 @@ SCOOP_SIZES = {
         radius_m=0.0005, youngs_modulus_Pa=1.0e8, dem_dt_s=5.0e-6, mujoco_dt_s=2.5e-4,
         servo_frequency_hz=200.0, bed_depth_m=0.030, channel_width_m=0.075, duration_s=CHAIN_END_S,
         note="table 4.39: 1 mm grains (Γ = 6), E = 0.1 GPa; table 4.37: 5e-6 s step; "
-             "bed 30 mm deep, 75 mm wide"),
+             "bed 30 mm deep, 75 mm wide (from 10 mm beside the scoop to −65 mm)"),
 }
 
 WRIST_HOME_Z_M = 0.10028723
@@ -113,12 +113,35 @@ SCOOP_CAVITY_MAX_M = (0.0095, 0.0036, -0.0925)
 """Cavity box in the scoop frame (dem.geometry.curved_scoop: 0.5 mm walls, rim at r = 94 mm,
 plus 1.5 mm above the rim for the heap)."""
 
-CHANNEL_X_M = (0.865, 0.985)
-"""Channel along x: from behind the scoop at the start of scooping to ahead of it in deposit,
-where the 0.01 g disturbance swings it ±30 mm along x (checked on the MJCF kinematics in the
-tests).
-The bed fills it: spheres with μr = 0.005 (table 4.40) slump almost flat into any empty part
-(measured: a 12 mm bed filling 60 % of the channel spread to two layers before scooping)."""
+CHANNEL_X_M = (0.865, 0.927)
+"""Channel along x: from behind the scoop at the start of scooping to ahead of its furthest
+point (the ascend, whose 0.01 g disturbance reaches 0.923 m; checked on the MJCF kinematics in
+the tests). The bed fills it: spheres with μr = 0.005 (table 4.40) slump almost flat into any
+empty part (measured: a 12 mm bed filling 60 % of the channel spread to two layers before
+scooping). The front (+x) and right (−y) walls are planes, which the scoop never reaches; the
+back (−x) and left (+y) walls are low plates (up to :data:`WALL_TOP_Z_M`), because the move to
+lander carries the scoop over the left one and the deposit swings it back past the back one
+(to 0.778 m at 0.01 g), where a plane would crush the grains it carries."""
+
+CHANNEL_LEFT_Y_M = 0.010
+"""The channel's left (+y, chamber-side) wall: 10 mm beside the scoop's centre line, 6 mm from
+its side; a wider bed (full size, table 4.39's 75 mm) extends to −y."""
+
+WALL_TOP_Z_M = 0.0015
+"""Top of the plate walls: 5 mm over the nominal bed top (z = −3.5 mm at every size) and 6 mm
+under the lowest point of the scoop outside the channel (7.5 mm, in the 0.01 g deposit)."""
+
+CHAMBER_X_M = (0.770, 0.880)
+CHAMBER_Y_M = (0.016, 0.044)
+"""The science instrument chamber the deposit pours into (§4.4: "deposit into science
+instrument chamber"; the dissertation gives no size): a box of four plates on the ground up to
+:data:`WALL_TOP_Z_M`, 110 × 28 × 15 mm, beside the bed channel, under the scoop after the move
+to lander (scoop at y = 24–32 mm; mouth at x = 0.853 → 0.785 m, z ≈ 0.04 m as the wrist tilts
+the scoop from 8° mouth-up to 32° mouth-down, on the MJCF kinematics; at 0.01 g the deposit
+disturbance swings it ±30 mm along x)."""
+
+DOMAIN_X_MIN_M = 0.70
+"""Domain's back end: behind the 0.01 g deposit swing, over the ground the spill lands on."""
 
 PRE_TILT_DEG = 8.5
 """Wrist angle at the start of the 17° arc, which passes the lowest point and ends mouth-up."""
@@ -126,6 +149,22 @@ DEPLOY_DEG = 0.35
 """Shoulder pitch that lowers the scoop 5.5 mm: the lowest point of the scooping arc lies ~4.5 mm
 under the bed surface."""
 
+
+ASCEND_M = 0.040
+"""Ascend from surface: 40 mm straight up at 10 mm/s (table 4.38)."""
+
+MOVE_TO_LANDER_M = (-0.028284271, 0.028284271)
+"""Move to lander: 40 mm at 10 mm/s (table 4.38) diagonally back (−x, towards the arm's base)
+and sideways (+y, on the shoulder yaw) to the instrument chamber beside the bed; table 4.38 gives
+no direction, and each axis alone fails (measured on the ci chain):
+
+* +x straightens the arm (elbow −33° → −4°): the pitch and elbow columns of the scoop-site
+  Jacobian become parallel (smallest singular value 0.06 → 0 m/rad), the disturbance's servo
+  targets J⁺ p grow without bound: the scoop shook at up to 4800 m/s² at 1 g (85 % of the sample
+  lost) and the arm diverged at 0.1 g and 0.01 g;
+* +y alone leaves the arm 30 mm short of full reach, less than the 0.01 g deposit disturbance
+  (26 mm along x): the elbow straightened and the servos lost the arm for 0.1 s at each peak;
+* −x alone pours back onto the bed (3 of 25 grains at 1 g landed on it)."""
 
 SCOOP_PHASES = ("scooping", "ascend", "move_to_lander", "deposit")
 
@@ -170,6 +209,54 @@ def straight_move_angles_deg(steps_m: list[tuple[float, float]]) -> list[tuple[f
     return out
 
 
+def scoop_yaw_radius_m() -> float:
+    """Horizontal distance of the scoop cavity centre from the shoulder yaw axis midway through
+    the move to lander (MJCF kinematics): a yaw of d / r moves it d sideways (0.1 mm off)."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(str(SCENARIO_DIR.parent / "models" / "ultrasonic_scoop"
+                                             / "scene.xml"))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    pitch, elbow, wrist = np.sum(straight_move_angles_deg(
+        [(0.0, ASCEND_M), (MOVE_TO_LANDER_M[0] / 2, 0.0)]), axis=0)
+    for joint, angle in (("shoulder_pitch_joint", DEPLOY_DEG + pitch), ("elbow_joint", elbow),
+                         ("scoop_wrist_joint", PRE_TILT_DEG - 17.0 + wrist)):
+        data.qpos[model.joint(joint).qposadr[0]] += math.radians(angle)
+    mujoco.mj_kinematics(model, data)
+    axis = data.xpos[model.body("shoulder_link").id]
+    return float(np.linalg.norm((data.site("scoop_site").xpos - axis)[:2]))
+
+
+def _quaternion(axis: tuple[float, float, float], angle_rad: float) -> np.ndarray:
+    return np.array([math.cos(angle_rad / 2), *(math.sin(angle_rad / 2) * np.array(axis))])
+
+
+def _plate(name: str, normal: str, at_m: float, span_m: tuple[float, float],
+           floor_z_m: float) -> dict:
+    """A 2 mm wall plate centred on the plane `normal` (x or y) = `at_m`, spanning `span_m` along
+    the other horizontal axis (plus 2 mm each end) and from under the ground up to
+    :data:`WALL_TOP_Z_M`: a square ``lander_deck`` prism (4 sides) turned on its edge."""
+    from twin.coupling import quat_multiply
+
+    thickness = 0.002
+    side = max(WALL_TOP_Z_M - floor_z_m + 0.002, span_m[1] - span_m[0] + 0.004)
+    centre = (span_m[0] + span_m[1]) / 2
+    square = _quaternion((0.0, 0.0, 1.0), math.pi / 4)  # the diamond's edges along x and y
+    if normal == "x":  # prism axis z -> x, square in y-z
+        turn = _quaternion((0.0, 1.0, 0.0), math.pi / 2)
+        position = [at_m - thickness / 2, centre]
+    else:  # prism axis z -> y, square in x-z
+        turn = _quaternion((1.0, 0.0, 0.0), -math.pi / 2)
+        position = [centre, at_m - thickness / 2]
+    quaternion = quat_multiply(turn[None], square[None])[0]
+    return {"type": "mesh", "name": name, "material": "al6061", "generator": "lander_deck",
+            "params": {"n_sides": 4, "circumradius_m": round(side / math.sqrt(2), 9),
+                       "thickness_m": thickness, "element_size_m": 1.0},
+            "position_m": [round(v, 9) for v in position] + [round(WALL_TOP_Z_M - side / 2, 9)],
+            "quaternion_wxyz": [round(float(v), 12) for v in quaternion]}
+
+
 def _materials(size: ScoopSize) -> dict:
     return {"particle": {"youngs_modulus_Pa": size.youngs_modulus_Pa, "poisson_ratio": 0.35,
                          "density_kgm3": 3000.0},
@@ -197,14 +284,19 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
     s = SCOOP_SIZES[size]
     floor_z = -0.0035 - s.bed_depth_m  # settled bed top ~1 mm below the scoop in the home pose
     x0, x1 = CHANNEL_X_M
-    half = s.channel_width_m / 2
+    y0, y1 = CHANNEL_LEFT_Y_M - s.channel_width_m, CHANNEL_LEFT_Y_M
     walls = [{"type": "plane", "name": name, "point_m": list(p), "normal": list(n),
               "material": "al6061"} for name, p, n in (
         ("ground", (0.0, 0.0, floor_z), (0.0, 0.0, 1.0)),
-        ("channel_back", (x0, 0.0, 0.0), (1.0, 0.0, 0.0)),
         ("channel_front", (x1, 0.0, 0.0), (-1.0, 0.0, 0.0)),
-        ("channel_right", (0.0, -half, 0.0), (0.0, 1.0, 0.0)),
-        ("channel_left", (0.0, half, 0.0), (0.0, -1.0, 0.0)))]
+        ("channel_right", (0.0, y0, 0.0), (0.0, 1.0, 0.0)))]
+    (cx0, cx1), (cy0, cy1) = CHAMBER_X_M, CHAMBER_Y_M
+    walls += [_plate("channel_back", "x", x0 - 0.001, (y0, y1), floor_z),
+              _plate("channel_left", "y", y1 + 0.001, (x0, x1), floor_z),
+              _plate("chamber_back", "x", cx0 - 0.001, (cy0, cy1), floor_z),
+              _plate("chamber_front", "x", cx1 + 0.001, (cy0, cy1), floor_z),
+              _plate("chamber_right", "y", cy0 - 0.001, (cx0, cx1), floor_z),
+              _plate("chamber_left", "y", cy1 + 0.001, (cx0, cx1), floor_z)]
     settle_scale = math.sqrt(9.81 / g)  # fall and settling times grow as 1/sqrt(g)
     dem = {
         "gravity_mps2": [0.0, 0.0, -g],
@@ -218,19 +310,19 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
             "length_m": x1 - x0, "width_m": s.channel_width_m,
             "height_m": s.bed_depth_m,
             "radius_m": s.radius_m, "material": "particle", "wall_material": "al6061",
-            "origin_m": [(x0 + x1) / 2, 0.0, floor_z], "seed": 0,
+            "origin_m": [(x0 + x1) / 2, round((y0 + y1) / 2, 9), floor_z], "seed": 0,
             "settle_speed_mps": round(0.005 / settle_scale, 6),
             "max_settle_s": round(1.0 * settle_scale, 3)}},
         "walls": walls,
-        "domain": {"min_m": [x0 - 0.01, -half - 0.01, floor_z - 0.01],
-                   "max_m": [x1 + 0.01, half + 0.01, 0.25]},
+        "domain": {"min_m": [DOMAIN_X_MIN_M, y0 - 0.01, floor_z - 0.01],
+                   "max_m": [x1 + 0.01, cy1 + 0.01, 0.25]},
     }
     (asc_p, asc_e, asc_w), (mov_p, mov_e, mov_w) = straight_move_angles_deg(
-        [(0.0, 0.040), (0.040, 0.0)])
-    cruise_s = 0.040 / 0.010
+        [(0.0, ASCEND_M), (MOVE_TO_LANDER_M[0], 0.0)])
+    cruise_s = ASCEND_M / 0.010
+    yaw_deg = math.degrees(MOVE_TO_LANDER_M[1] / scoop_yaw_radius_m())
 
-    def group(name, angles):
-        joints = ("shoulder_pitch_joint", "elbow_joint", "scoop_wrist_joint")
+    def group(name, angles, joints=("shoulder_pitch_joint", "elbow_joint", "scoop_wrist_joint")):
         return [{"type": "rotate", "name": name if k == 0 else f"{name}_{joint.split('_')[0]}",
                  "joint": joint, "angle_deg": a, "rate_degps": round(abs(a) / cruise_s, 9),
                  "start_s": "after_previous" if k == 0 else "with_previous"}
@@ -244,14 +336,15 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
         {"type": "rotate", "name": "scooping", "joint": "scoop_wrist_joint", "angle_deg": -17.0,
          "rate_degps": 2.5},
         *group("ascend", (asc_p, asc_e, asc_w)),
-        *group("move_to_lander", (mov_p, mov_e, mov_w)),
+        *group("move_to_lander", (round(yaw_deg, 6), mov_p, mov_e, mov_w),
+               ("shoulder_yaw_joint", "shoulder_pitch_joint", "elbow_joint",
+                "scoop_wrist_joint")),
         {"type": "rotate", "name": "deposit", "joint": "scoop_wrist_joint", "angle_deg": 40.0,
          "rate_degps": 5.0},
     ]
     twin = {
         "model": {"file": "models/ultrasonic_scoop/scene.xml", "keyframe": "home"},
         "motions": motions,
-        "hold_joints": ["shoulder_yaw_joint"],
         "duration_s": s.duration_s,
         "effects": {"disturbances": {
             "enabled": True, "stiffness_scaling_exponent": 1.0, "natural_frequency_hz": 3.5,
@@ -283,12 +376,6 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
 CAVITY_PACKING = 0.58
 """Packing of a full scoop (the bed's, dem.beds.PACKING_TABLE_4_5), for the fill fraction."""
 
-INLET_HALF_LENGTH_M = 0.015
-"""Half length along x of the instrument inlet footprint, centred under the scoop's mouth edge
-(:data:`SCOOP_MOUTH_M`) at the end of deposit (a 30 mm inlet across the channel)."""
-
-SCOOP_MOUTH_M = (0.0100, 0.0, -0.0995)
-"""Bottom edge of the scoop's open end in the scoop frame (dem.geometry.curved_scoop)."""
 
 
 class Snapshots:
@@ -327,13 +414,12 @@ def cavity_capacity(radius_m: float) -> float:
     return float(np.prod(size) * CAVITY_PACKING / (4.0 / 3.0 * math.pi * radius_m**3))
 
 
-def chain_figures(snaps: Snapshots, phases: dict[str, list[float]], inlet_x_m: tuple) -> dict:
+def chain_figures(snaps: Snapshots, phases: dict[str, list[float]]) -> dict:
     """Sample, loss per phase and total (%), and the per-class accounting at each phase boundary.
 
     Args:
         snaps: the per-particle snapshots of the run.
         phases: phase name -> [start_s, end_s] (results["phases"]).
-        inlet_x_m: (xmin, xmax) of the inlet footprint.
     """
     from dem.status import IN_FLIGHT, OUT_OF_DOMAIN
 
@@ -341,7 +427,7 @@ def chain_figures(snaps: Snapshots, phases: dict[str, list[float]], inlet_x_m: t
     in_scoop = np.array(snaps.in_scoop)            # [T, N]
     flying = np.array(snaps.status) == IN_FLIGHT
     out = np.array(snaps.status) == OUT_OF_DOMAIN
-    x_final = snaps.position_m[-1][:, 0]
+    final = snaps.position_m[-1]
     n = in_scoop.shape[1]
 
     def at(t):  # last snapshot at or before t
@@ -353,8 +439,10 @@ def chain_figures(snaps: Snapshots, phases: dict[str, list[float]], inlet_x_m: t
     seen = np.where(in_scoop, np.arange(len(times))[:, None], -1).max(axis=0)
     last_in_s = times[np.maximum(seen, 0)]
     deposit = phases["deposit"]
-    delivered = (sample & ~in_scoop[-1] & (last_in_s >= deposit[0])
-                 & (x_final >= inlet_x_m[0]) & (x_final <= inlet_x_m[1]) & ~out[-1])
+    in_chamber = ((final[:, 0] >= CHAMBER_X_M[0]) & (final[:, 0] <= CHAMBER_X_M[1])
+                  & (final[:, 1] >= CHAMBER_Y_M[0]) & (final[:, 1] <= CHAMBER_Y_M[1])
+                  & (final[:, 2] <= WALL_TOP_Z_M))
+    delivered = sample & ~in_scoop[-1] & (last_in_s >= deposit[0]) & in_chamber & ~out[-1]
     lost = sample & ~in_scoop[-1] & ~delivered
     # a lost grain is charged to the phase in which it was last seen in the scoop (grains last
     # seen before ascend's first snapshot go to ascend, after deposit's end to deposit)
@@ -399,19 +487,10 @@ def run_scoop_chain(raw: dict, seed: int = 0, out_dir: str | Path | None = None)
     run = TwinRun(config, raw["dem"], seed=seed)
     snaps = Snapshots(run)
     results = run.run(out_dir, snaps)
-    import mujoco
-
-    position, quaternion, _, _ = run.coupler.frames()
-    mesh = run.coupler.mesh_names.index(config.volumes[config.collection_volume].mesh)
-    rotation = np.zeros(9)
-    mujoco.mju_quat2Mat(rotation, quaternion[mesh])
-    mouth_x = float((position[mesh] + rotation.reshape(3, 3) @ SCOOP_MOUTH_M)[0])
-    inlet = (mouth_x - INLET_HALF_LENGTH_M, mouth_x + INLET_HALF_LENGTH_M)
-    figures = chain_figures(snaps, results["phases"], inlet)
+    figures = chain_figures(snaps, results["phases"])
     radius = float(run.sim.state.radius_m.max())
     figures["collection_pct"] = round(100.0 * figures["sample_particles"]
                                       / cavity_capacity(radius), 4)
-    figures["inlet_x_m"] = list(inlet)
     return {**results, **figures}
 
 
@@ -429,10 +508,12 @@ CI_STUDIES = {
 
 def run_ci_study(name: str, seed: int = 0, overrides: list[str] = (),
                  out_dir: str | Path | None = None) -> dict:
-    """Run ci study `name` from its library file with `seed` and ``--set``-style `overrides`."""
+    """Run ci study `name` from its library file with ``--set``-style `overrides`; `seed` is the
+    bed's insertion seed (the run's own seed changes nothing else in the chain)."""
     from twin.scenario import load_raw
 
-    raw = load_raw(SCENARIO_DIR / CI_STUDIES[name], list(overrides))
+    raw = load_raw(SCENARIO_DIR / CI_STUDIES[name],
+                   [f"dem.particles.bed.seed={int(seed)}", *overrides])
     return run_scoop_chain(raw, seed, out_dir)
 
 
