@@ -333,6 +333,8 @@ class Simulation:
                 s.mass_kg, s.inertia_kgm2, self.active)
 
     def _evaluate_forces(self, dt_s: float) -> None:
+        """Every force on the particles at the current state: pairs, planes, gravity, meshes and
+        the extra terms (dt_s = 0: evaluate without advancing the contact histories)."""
         s, nl = self.state, self.neighbours
         particle_forces(s.position_m, s.velocity_mps, s.angular_velocity_radps, s.radius_m,
                         s.mass_kg, s.material_id, self.active,
@@ -342,6 +344,12 @@ class Simulation:
                         self.plane_material, self.plane_shear, self.plane_roll, self.plane_mask,
                         self.tables.pair_params, dt_s, s.force_N, s.torque_Nm, s.contact_count,
                         self.overlap_ratio)
+        self.mesh_set.add_forces(s.position_m, s.velocity_mps, s.angular_velocity_radps,
+                                 s.radius_m, s.mass_kg, s.material_id, self.active,
+                                 self.tables.pair_params, dt_s, s.force_N, s.torque_Nm,
+                                 s.contact_count, self.overlap_ratio, self.max_radius_m)
+        for term in self.terms:
+            term.add_forces(s, s.force_N, s.torque_Nm)
 
     def _python_step(self) -> None:
         s, dt = self.state, self.dt_s
@@ -350,12 +358,6 @@ class Simulation:
         if self.neighbours.needs_rebuild(s.position_m, self.active):
             self.neighbours.build(s.position_m, s.radius_m, self.active)
         self._evaluate_forces(dt)
-        self.mesh_set.add_forces(s.position_m, s.velocity_mps, s.angular_velocity_radps,
-                                 s.radius_m, s.mass_kg, s.material_id, self.active,
-                                 self.tables.pair_params, dt, s.force_N, s.torque_Nm,
-                                 s.contact_count, self.overlap_ratio, self.max_radius_m)
-        for term in self.terms:
-            term.add_forces(s, s.force_N, s.torque_Nm)
         self._kick_status()
         self.step_count += 1
         code, particle = first_blowup(s.position_m, s.velocity_mps, s.angular_velocity_radps,
