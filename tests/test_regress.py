@@ -1,9 +1,9 @@
 """Ci-size studies and ``twin regress``: trends of §4.4, accounting, mutation checks.
 
-The ci studies of every registered module (``twin.regress.registry``: the scoop chains and the
-Dual-Rasp collection studies) run once for the module, seed 0: the same runs ``twin regress``
+The scoop chain's ci studies run once for the module, seed 0: the same runs ``twin regress``
 makes, so `test_regress_passes_on_the_committed_baseline` is ``twin regress`` inside the test
-command. The two mutation runs are the 1 g scoop chain (:data:`MUTATED`) with a changed
+command (the Dual-Rasp collection studies, also registered, are run and compared by their own
+test module). The two mutation runs are the 1 g scoop chain (:data:`MUTATED`) with a changed
 particle-tool restitution (must move the figures) and with a changed output interval (must not).
 All of them share one pool of :data:`JOBS` processes.
 """
@@ -32,8 +32,9 @@ MUTATIONS = {"restitution": "dem.pairs.1.restitution=0.9",  # e_pt 0.5 -> 0.9 (t
 
 @pytest.fixture(scope="module")
 def runs():
-    # every registered study at seed 0 and the two mutations, all in one pool of JOBS processes
-    names = list(regress.registry())
+    # the scoop studies at seed 0 and the two mutations, all in one pool of JOBS processes (the
+    # collection studies run in tests/test_collection_studies.py, which compares them)
+    names = list(studies.CI_STUDIES)
     points = [(name, 0, []) for name in names] + [(MUTATED, 0, [o]) for o in MUTATIONS.values()]
     results = regress.run_points(points, JOBS, regress.run_study)
     return dict(zip(names + list(MUTATIONS), results))
@@ -41,7 +42,7 @@ def runs():
 
 @pytest.fixture(scope="module")
 def chains(runs):
-    return {name: runs[name] for name in regress.registry()}
+    return {name: runs[name] for name in studies.CI_STUDIES}
 
 
 @pytest.fixture(scope="module")
@@ -140,19 +141,24 @@ def test_every_particle_accounted_in_every_phase(chains):
 
 
 @needs_baseline
-def test_scoop_loss_rises_as_gravity_falls(chains):
+def test_scoop_loss_rises_as_gravity_falls(chains, baseline):
     # §4.4.2: total loss < 5 % at 1 g, ~25 % at 0.1 g, > 95 % at 0.01 g. At ci size the trend must
-    # hold: monotonic, and the Enceladus loss far above the Earth loss (by 30 points at least).
-    loss = [chains[n]["total_loss_pct"] for n in ("scoop_1g", "scoop_0p1g", "scoop_0p01g")]
-    assert loss[0] <= loss[1] <= loss[2], loss
-    assert loss[2] - loss[0] >= 30.0, loss
-    for name in studies.CI_STUDIES:
+    # hold to within the resolution of a ~20-grain sample: each step down in gravity may not lower
+    # the loss by more than the regression tolerance of the higher gravity's loss (2 grains of its
+    # sample, or 4 sigma of the seed scatter), and the Enceladus loss is far above the Earth loss
+    # (by 30 points at least). docs/studies.md: 1 g and 0.1 g both lose 0-2 grains at ci size.
+    names = ("scoop_1g", "scoop_0p1g", "scoop_0p01g")
+    loss = [chains[n]["total_loss_pct"] for n in names]
+    slack = [baseline["figures"][f"{n}.total_loss_pct"]["tolerance"] for n in names]
+    assert loss[0] <= loss[1] + slack[0] + 1e-9 and loss[1] <= loss[2] + slack[1] + 1e-9, loss
+    assert loss[2] - loss[0] >= 30.0 and loss[2] - loss[1] >= 30.0, loss
+    for name in names:
         assert chains[name]["sample_particles"] >= 10  # the scoop did collect a sample
 
 
 @needs_baseline
 def test_regress_passes_on_the_committed_baseline(chains, baseline):
-    # twin regress: every registered study's figures are in the baseline and within tolerance.
+    # twin regress: every scoop figure is in the baseline and within tolerance.
     measured = {}
     for name, result in chains.items():
         measured.update(regress.figures_of(name, result))

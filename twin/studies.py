@@ -518,8 +518,11 @@ def run_ci_study(name: str, seed: int = 0, overrides: list[str] = (),
 
 
 def regression_figures(results: dict) -> dict[str, float]:
-    """The figures ``twin regress`` guards: total and per-phase loss, collection (all %)."""
+    """The figures ``twin regress`` guards: total and per-phase loss, delivered and retained
+    shares of the sample, collection (all %) and the sample's grain count."""
     figures = {"total_loss_pct": results["total_loss_pct"],
+               "delivered_pct": results["delivered_pct"],
+               "retained_pct": results["retained_pct"],
                "collection_pct": results["collection_pct"],
                "sample_particles": float(results["sample_particles"])}
     for phase, value in results["loss_pct"].items():
