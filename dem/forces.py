@@ -23,12 +23,13 @@ from dem.neighbours import block_size
 
 
 @njit(cache=True, parallel=True)
-def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
+def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
                     material_id, active, gravity_mps2, neighbours, count, shear, roll,
                     reverse_start, reverse_slot, pair_out, plane_point_m, plane_normal,
                     plane_material, plane_shear, plane_roll, plane_mask, pair_params, dt_s, force_N,
                     torque_Nm, contact_count, overlap_ratio):
-    """Set force, torque, contact count and worst overlap ratio of every particle.
+    """The first pass: force, torque, contact count and worst overlap ratio of every particle,
+    less the reactions of the pairs that cross from an earlier block (``gather_reactions``).
 
     Args:
         position_m, velocity_mps, angular_velocity_radps: [n, 3] state (velocities at the
@@ -248,37 +249,62 @@ def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, 
             contact_count[i] = contacts
             overlap_ratio[i] = worst
     pair_out.planes_stale[0] = 0
-    cross_start = pair_out.cross_start
-    cross_pair = pair_out.cross_pair
-    for j in prange(n):
-        if not active[j]:
-            continue
-        fx = force_N[j, 0]
-        fy = force_N[j, 1]
-        fz = force_N[j, 2]
-        tx = torque_Nm[j, 0]
-        ty = torque_Nm[j, 1]
-        tz = torque_Nm[j, 2]
-        contacts = contact_count[j]
-        worst = overlap_ratio[j]
-        for k in range(cross_start[j], cross_start[j + 1]):
-            p = cross_pair[k]
-            delta = reaction[p, 6]
-            if delta > 0.0:
-                fx += reaction[p, 0]
-                fy += reaction[p, 1]
-                fz += reaction[p, 2]
-                tx += reaction[p, 3]
-                ty += reaction[p, 4]
-                tz += reaction[p, 5]
-                contacts += 1
-                if delta > worst * reaction[p, 7]:
-                    worst = delta / reaction[p, 7]
-        force_N[j, 0] = fx
-        force_N[j, 1] = fy
-        force_N[j, 2] = fz
-        torque_Nm[j, 0] = tx
-        torque_Nm[j, 1] = ty
-        torque_Nm[j, 2] = tz
-        contact_count[j] = contacts
-        overlap_ratio[j] = worst
+
+
+@njit(cache=True, inline="always")
+def gather_crossing(j, pair_out, force_N, torque_Nm, contact_count, overlap_ratio):
+    """Add to row j the stored reactions of its pairs that cross from an earlier block."""
+    reaction = pair_out.reaction
+    fx = force_N[j, 0]
+    fy = force_N[j, 1]
+    fz = force_N[j, 2]
+    tx = torque_Nm[j, 0]
+    ty = torque_Nm[j, 1]
+    tz = torque_Nm[j, 2]
+    contacts = contact_count[j]
+    worst = overlap_ratio[j]
+    for k in range(pair_out.cross_start[j], pair_out.cross_start[j + 1]):
+        p = pair_out.cross_pair[k]
+        delta = reaction[p, 6]
+        if delta > 0.0:
+            fx += reaction[p, 0]
+            fy += reaction[p, 1]
+            fz += reaction[p, 2]
+            tx += reaction[p, 3]
+            ty += reaction[p, 4]
+            tz += reaction[p, 5]
+            contacts += 1
+            if delta > worst * reaction[p, 7]:
+                worst = delta / reaction[p, 7]
+    force_N[j, 0] = fx
+    force_N[j, 1] = fy
+    force_N[j, 2] = fz
+    torque_Nm[j, 0] = tx
+    torque_Nm[j, 1] = ty
+    torque_Nm[j, 2] = tz
+    contact_count[j] = contacts
+    overlap_ratio[j] = worst
+
+
+@njit(cache=True, parallel=True)
+def gather_reactions(active, pair_out, force_N, torque_Nm, contact_count, overlap_ratio):
+    """The second pass: ``gather_crossing`` for every active particle."""
+    for j in prange(active.shape[0]):
+        if active[j]:
+            gather_crossing(j, pair_out, force_N, torque_Nm, contact_count, overlap_ratio)
+
+
+@njit(cache=True)
+def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
+                    material_id, active, gravity_mps2, neighbours, count, shear, roll,
+                    reverse_start, reverse_slot, pair_out, plane_point_m, plane_normal,
+                    plane_material, plane_shear, plane_roll, plane_mask, pair_params, dt_s, force_N,
+                    torque_Nm, contact_count, overlap_ratio):
+    """Set force, torque, contact count and worst overlap ratio of every particle: the two
+    passes, ``pair_forces`` then ``gather_reactions`` (arguments of ``pair_forces``)."""
+    pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
+                material_id, active, gravity_mps2, neighbours, count, shear, roll, reverse_start,
+                reverse_slot, pair_out, plane_point_m, plane_normal, plane_material, plane_shear,
+                plane_roll, plane_mask, pair_params, dt_s, force_N, torque_Nm, contact_count,
+                overlap_ratio)
+    gather_reactions(active, pair_out, force_N, torque_Nm, contact_count, overlap_ratio)

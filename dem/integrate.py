@@ -17,6 +17,7 @@ import math
 
 from numba import njit, prange
 
+from dem.forces import gather_crossing
 from dem.status import IN_BED, IN_FLIGHT, IN_REGION, OUT_OF_DOMAIN
 
 CHUNK = 1024
@@ -138,9 +139,11 @@ def kick_status(position_m, velocity_mps, angular_velocity_radps, force_N, torqu
 @njit(cache=True, parallel=True)
 def kick_status_blowup(position_m, velocity_mps, angular_velocity_radps, force_N, torque_Nm,
                        mass_kg, inertia_kgm2, active, contact_count, status, region_id, domain_m,
-                       region_m, dt_s, overlap_ratio, max_ratio, chunk_first):
+                       region_m, dt_s, overlap_ratio, max_ratio, chunk_first, gather, pair_out):
     """``kick_status``, then ``first_blowup`` of the particles still active; returns (code,
-    particle) as it does. `chunk_first`: int64 scratch of at least 2 ceil(n / CHUNK) entries."""
+    particle) as it does. `chunk_first`: int64 scratch of at least 2 ceil(n / CHUNK) entries.
+    With `gather`, each particle first adds its crossing pair reactions from `pair_out`
+    (``dem.forces.gather_reactions`` fused in: one pass fewer)."""
     n = position_m.shape[0]
     n_chunks = (n + CHUNK - 1) // CHUNK
     for c in prange(n_chunks):
@@ -148,6 +151,8 @@ def kick_status_blowup(position_m, velocity_mps, angular_velocity_radps, force_N
         for i in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
             if not active[i]:
                 continue
+            if gather:
+                gather_crossing(i, pair_out, force_N, torque_Nm, contact_count, overlap_ratio)
             _half_kick(i, velocity_mps, angular_velocity_radps, force_N, torque_Nm, mass_kg,
                        inertia_kgm2, 0.5 * dt_s)
             _set_status(i, position_m, active, contact_count, status, region_id, domain_m,

@@ -1,9 +1,17 @@
-"""Many velocity-Verlet steps in one compiled call when no Python hook needs to run in between."""
+"""Many velocity-Verlet steps in one compiled call when no Python hook needs to run in between.
+
+Per step, three parallel passes over the particles when there are no meshes (``kick_drift_moved``,
+``pair_forces``, ``kick_status_blowup`` with the reaction gather fused in), five with meshes (the
+gather, then ``mesh_forces``, in the order of the Python path, so both give the same bits). Fewer
+passes matter twice: memory traffic, and numba's TBB threading layer, which keeps about 7 kB per
+parallel launch on 2 threads (numba 0.68.1, measured; 0 on 1 thread, or with the omp or
+workqueue layers).
+"""
 
 import numpy as np
 from numba import njit
 
-from dem.forces import particle_forces
+from dem.forces import gather_reactions, pair_forces
 from dem.integrate import CHUNK, kick_drift_moved, kick_status_blowup
 from dem.mesh_contact import advance_poses, mesh_forces
 
@@ -43,12 +51,14 @@ def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_vel
                 advance_poses(mesh_motion, dt_s)
             if moved2 > half_skin2:
                 return s, NEED_REBUILD, -1
-        particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
-                        material_id, active, gravity_mps2, neighbours, count, shear, roll,
-                        reverse_start, reverse_slot, pair_out, plane_point_m, plane_normal,
-                        plane_material, plane_shear, plane_roll, plane_mask, pair_params, dt_s,
-                        force_N, torque_Nm, contact_count, overlap_ratio)
-        if n_meshes > 0:
+        pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
+                    material_id, active, gravity_mps2, neighbours, count, shear, roll,
+                    reverse_start, reverse_slot, pair_out, plane_point_m, plane_normal,
+                    plane_material, plane_shear, plane_roll, plane_mask, pair_params, dt_s,
+                    force_N, torque_Nm, contact_count, overlap_ratio)
+        if n_meshes > 0:  # the meshes add after the pair reactions, as the Python path does
+            gather_reactions(active, pair_out, force_N, torque_Nm, contact_count,
+                             overlap_ratio)
             mesh_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
                         material_id, active, pair_params, dt_s, mesh_geometry, mesh_motion,
                         mesh_history, mesh_wrench, force_N, torque_Nm, contact_count,
@@ -56,7 +66,7 @@ def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_vel
         code, particle = kick_status_blowup(
             position_m, velocity_mps, angular_velocity_radps, force_N, torque_Nm, mass_kg,
             inertia_kgm2, active, contact_count, status, region_id, domain_m, region_m, dt_s,
-            overlap_ratio, max_overlap_ratio, chunk_first)
+            overlap_ratio, max_overlap_ratio, chunk_first, n_meshes == 0, pair_out)
         if code != 0:
             return s + 1, code + 1, particle
     return n_steps, DONE, -1
