@@ -21,6 +21,7 @@ import argparse
 import math
 import os
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -169,28 +170,37 @@ def tile_bed(bed_file: Path, copies: int) -> Path:
     return out
 
 
-def bench_liggghts(bed_file: Path, steps: int, np_: int = 1) -> float:
-    """Particle-steps per second of LIGGGHTS stepping the settled bed (bench.in)."""
+def bench_liggghts(bed_file: Path, steps: int, np_: int = 1) -> tuple[float, float]:
+    """Particle-steps per second of LIGGGHTS stepping the settled bed (bench.in): per second of
+    its "Loop time", and per CPU second (the CPU time of the LIGGGHTS processes for `steps`
+    steps less that of the same deck with none: setup and warm-up cancel; with ranks that
+    busy-wait in MPI this counts their waiting too)."""
     with np.load(bed_file) as bed:
         position, radius, box = bed["position_m"], bed["radius_m"], bed["box_m"]
     data = OUT / f"{bed_file.stem}.data"
     write_data_file(data, position, radius, box, float(position[:, 2].max()) + 0.01)
-    screen = liggghts("bench.in", {**box_variables(box, data), "steps": steps}, np_=np_,
-                      log="log.bench")
+    cpu_s = []
+    for n_steps in (0, steps):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        screen = liggghts("bench.in", {**box_variables(box, data), "steps": n_steps}, np_=np_,
+                          log="log.bench")
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu_s.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
     loops = re.findall(r"Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps with (\d+)",
                        screen)
     wall_s, n_steps, atoms = float(loops[-1][0]), int(loops[-1][1]), int(loops[-1][2])
-    return atoms * n_steps / wall_s
+    return atoms * n_steps / wall_s, atoms * n_steps / (cpu_s[1] - cpu_s[0])
 
 
-def bench_ours(bed_file: Path, steps: int, threads: int = 1) -> float:
+def bench_ours(bed_file: Path, steps: int, threads: int = 1) -> tuple[float, float]:
     """Particle-steps per second of our solver stepping the same bed in tsuji mode (the
-    ``twin bench dem --bed`` timing: after a warm-up, stepping only)."""
+    ``twin bench dem --bed`` timing: after a warm-up, stepping only), per second of wall time and
+    per CPU second of the process."""
     from dem.bench import run_bench
 
     result = run_bench(threads=threads, steps=steps, bed_file=str(bed_file),
                        restitution_mode="tsuji")
-    return result["particle_steps_per_s"]
+    return result["particle_steps_per_s"], result["particle_steps_per_cpu_s"]
 
 
 # ------------------------------------------------------------------------------------ main
@@ -227,12 +237,14 @@ def main(argv=None) -> int:
         load = os.getloadavg()[0]
         ours = bench_ours(bed_file, args.steps, args.np_)
         theirs = bench_liggghts(bed_file, args.steps, args.np_)
-        rows.append((f"particle-steps/s, {args.steps} steps, {args.np_} thread(s)/rank(s)",
-                     ours, theirs, f"load {load:.1f} -> {os.getloadavg()[0]:.1f}"))
-    print(f"{'quantity':<52} {'ours':>14} {'LIGGGHTS':>14} {'diff':>8}  target")
+        note = f"load {load:.1f} -> {os.getloadavg()[0]:.1f}"
+        where = f"{args.steps} steps, {args.np_} thread(s)/rank(s)"
+        rows.append((f"particle-steps/s, {where}", ours[0], theirs[0], note))
+        rows.append((f"particle-steps per CPU-s, {where}", ours[1], theirs[1], note))
+    print(f"{'quantity':<56} {'ours':>12} {'LIGGGHTS':>12} {'diff':>8}  target")
     for name, ours, theirs, target in rows:
         diff = (ours - theirs) / theirs * 100
-        print(f"{name:<52} {ours:>14.6g} {theirs:>14.6g} {diff:>7.2f}%  {target}")
+        print(f"{name:<56} {ours:>12.6g} {theirs:>12.6g} {diff:>7.2f}%  {target}")
     return 0
 
 
