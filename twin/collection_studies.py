@@ -419,13 +419,15 @@ class FlowSampler(GrainTracker):
 
     def __init__(self, run):
         super().__init__(run)
-        self.focus_m = run.data.site("rasp_focus_site").xpos.copy()
+        self.focus_m = np.zeros(3)
         self.samples: list[np.ndarray] = []
 
     def update(self) -> None:
         from dem.status import IN_FLIGHT
 
         super().update()
+        # the focus plunges with the head (the site's pose is current after every MuJoCo step)
+        self.focus_m = self.run.data.site("rasp_focus_site").xpos.copy()
         state = self.run.sim.state
         distance = np.linalg.norm(state.position_m - self.focus_m, axis=1)
         chosen = ((state.status == IN_FLIGHT) & self.mobilised()
