@@ -25,9 +25,9 @@ small box lower it a little (the first layer at a flat wall packs at ~0.5).
 The result is cached as ``cache/beds/<sha256 of the parameters>.npz`` (``position_m[N,3]``,
 ``radius_m[N]``, ``material[N]`` (names), ``box_m`` = [xmin, xmax, ymin, ymax, zmin]), the file
 format that ``particles: {file: ...}`` and ``twin bench dem --bed`` read.  The key holds the bed
-block and the settling physics, not the solver's code: a bed cached before a change of the
-contact law (e.g. the exact-mode damping of dem.contact) is still used; delete ``cache/beds`` to
-settle afresh.
+block, the settling physics and a hash of the solver's source (``dem/*.py``), so a bed cached
+before a change of the code (e.g. of the contact law) is settled afresh instead of reused: the
+same bed block gives the same bed on every machine whatever its cache holds.
 
 Command line (progress bar, prints wall time, height and packing; ``benchmarks/make_full_bed.py``
 runs it for the table 4.5 bed)::
@@ -204,9 +204,18 @@ def box_walls(box_m, material: str) -> list[dict]:
             for p, n in planes]
 
 
+def solver_source_hash() -> str:
+    """sha256 of the DEM package's source files (``dem/*.py``, in name order)."""
+    digest = hashlib.sha256()
+    for path in sorted(Path(__file__).resolve().parent.glob("*.py")):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
 def cache_key(config: BedConfig, physics: dict) -> str:
-    """sha256 of the bed parameters and the physics that settles it."""
-    text = json.dumps({"bed": dump(config), "physics": physics}, sort_keys=True, default=str)
+    """sha256 of the bed parameters, the physics that settles it and the solver's source."""
+    text = json.dumps({"bed": dump(config), "physics": physics, "solver": solver_source_hash()},
+                      sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
 

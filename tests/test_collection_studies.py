@@ -116,12 +116,17 @@ def test_grid_cup_retains_more_than_the_plain_cup_at_enceladus_gravity(ci_runs):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "measured at ci size, seed 0: 1 g 0.43 % (1 of 231 thrown grains) vs 1 % g 0.83 %; the "
-    "10000 RPM flow reaches the cup at 5-10 m/s and bounces out (1 of 12 entered grains "
-    "stays), most guide-deflected grains land on the terrain in front of the cup: see "
-    "docs/dual_rasp_studies.md. strict: a pass means the docs must be updated"))
+    "not resolved at ci size: seed 0 collects 1 of 114 mobilised grains at 1 g (0.88 %) against "
+    "6 of 722 at 1 % g (0.83 %), less than one grain apart (on an older bed cache: 1 of 231, "
+    "0.43 %); the 10000 RPM flow reaches the cup at 5-10 m/s and bounces out, most "
+    "guide-deflected grains land on the terrain in front of the cup: docs/dual_rasp_studies.md. "
+    "strict: a pass means the docs must be updated"))
 def test_earth_collection_exceeds_enceladus_collection_without_retention_features(ci_runs):
     # §4.3.2: at 1 g the grains settle in the cup; at 1 % g they bounce out of the plain cup.
-    earth = ci_runs["dual_rasp_collection_1g"]["collection_pct"]
+    # The trend counts only if it is resolved: Earth above Enceladus by more than one grain of
+    # the Earth run (a collection of a few grains moves in steps of one grain).
+    earth_run = ci_runs["dual_rasp_collection_1g"]
+    earth = earth_run["collection_pct"]
     enceladus = ci_runs["dual_rasp_retention_none"]["collection_pct"]
-    assert earth > enceladus
+    one_grain_pct = 100.0 / max(earth_run["accounting"]["mobilised"], 1)
+    assert earth - enceladus > one_grain_pct

@@ -139,10 +139,12 @@ def test_benchmark_bed_file_is_the_cached_table_4_16_bed(tmp_path, monkeypatch):
     assert len(settled) == 1  # the second call read the cache
 
 
-def test_cache_key_changes_with_the_bed_and_the_physics():
+def test_cache_key_changes_with_the_bed_the_physics_and_the_solver_code(monkeypatch):
     config = load(beds.BedConfig, SETTLE)
     physics = beds.settling_physics(None)
     key = beds.cache_key(config, physics)
     assert beds.cache_key(config, {**physics, "restitution_mode": "tsuji"}) != key
     assert beds.cache_key(load(beds.BedConfig, {**SETTLE, "seed": 1}), physics) != key
     assert beds.cache_key(load(beds.BedConfig, SETTLE), beds.settling_physics(None)) == key
+    monkeypatch.setattr(beds, "solver_source_hash", lambda: "edited contact law")
+    assert beds.cache_key(config, physics) != key  # a bed of older code is never reused
