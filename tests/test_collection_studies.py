@@ -14,6 +14,7 @@ import yaml
 
 from dem.beds import BedConfig
 from twin import collection_studies as cs
+from twin import regress
 
 
 @pytest.fixture(scope="module")
@@ -130,3 +131,13 @@ def test_earth_collection_exceeds_enceladus_collection_without_retention_feature
     enceladus = ci_runs["dual_rasp_retention_none"]["collection_pct"]
     one_grain_pct = 100.0 / max(earth_run["accounting"]["mobilised"], 1)
     assert earth - enceladus > one_grain_pct
+
+
+def test_collection_figures_pass_regress_on_the_committed_baseline(ci_runs):
+    # twin regress for the Dual-Rasp studies, on the runs above: every figure is in
+    # regress/baseline.json and within its seed-scatter tolerance (max(4 sigma, 2 grains)).
+    measured = {}
+    for name, result in ci_runs.items():
+        measured.update(regress.figures_of(name, result))
+    rows = regress.compare(regress.load_baseline(regress.BASELINE_FILE), measured)
+    assert rows and all(r["ok"] for r in rows), regress.format_table(rows)
