@@ -8,6 +8,7 @@ from scipy.integrate import quad
 
 from dem import materials
 from dem.simulation import Simulation
+from impact import step_through_impact
 
 R = 0.5e-3
 YSZ = {"youngs_modulus_Pa": 2.0e11, "poisson_ratio": 0.3, "density_kgm3": 6000.0}
@@ -102,14 +103,7 @@ def impact_restitution(e, wall, dt, v=DROP_SPEED_MPS, mode="exact"):
         sim = Simulation.from_dict(block([ball((0, 0, 0), (v / 2, 0, 0)),
                                           ball((2 * R + 1e-7, 0, 0), (-v / 2, 0, 0))], e=e, dt=dt,
                                          mode=mode, walls=()))
-    touched = False
-    for _ in range(1_000_000):
-        sim.step(1)
-        touching = sim.state.contact_count.sum() > 0
-        touched |= touching
-        if touched and not touching:
-            break
-    assert touched and not touching  # the impact is over
+    step_through_impact(sim)
     if wall:
         return sim.state.velocity_mps[0, 2] / v
     return np.diff(sim.state.velocity_mps[:, 0])[0] / v

@@ -9,6 +9,7 @@ from scipy.optimize import brentq, minimize_scalar
 from dem import effects
 from dem.errors import InputError
 from dem.schema import load
+from impact import step_through_impact
 
 G = 9.81
 
@@ -274,14 +275,7 @@ def _vdr_impact(speed_mps, dissipative_constant_s, wall):
             "enabled": True, "dissipative_constant_s": dissipative_constant_s}},
     })
     assert not sim.terms  # no force term: the compiled step path is kept
-    touched = touching = False
-    for _ in range(1_000_000):
-        sim.step(1)
-        touching = sim.state.contact_count.sum() > 0
-        touched |= touching
-        if touched and not touching:
-            break
-    assert touched and not touching
+    step_through_impact(sim)
     if wall:
         return sim.state.velocity_mps[0, 2] / speed_mps
     return np.diff(sim.state.velocity_mps[:, 0])[0] / speed_mps
