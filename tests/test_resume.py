@@ -140,9 +140,9 @@ def _figures(run_dir: Path) -> dict:
     return {k: v for k, v in _results(run_dir).items() if k not in TIMING_KEYS}
 
 
-def test_dem_run_killed_or_interrupted_then_resumed_equals_clean_run(tmp_path):
-    args = ["drop_ysz_150mm", "--set", "dem.duration_s=1.5e-3", "--set", "output.interval_s=1e-5",
-            "--checkpoint-every", "1e-4", "--no-progress"]
+def _clean_and_killed_then_resumed(args: list[str], tmp_path: Path) -> tuple[Path, Path]:
+    """Run directories of `twin run ARGS`: one run clean, one SIGKILLed once it has written a
+    checkpoint and then resumed (the test is skipped if that run finished before the kill)."""
     clean, killed = tmp_path / "clean", tmp_path / "killed"
     assert _twin("run", *args, "--out", str(clean)).wait(timeout=600) == 0
     process = _twin("run", *args, "--out", str(killed))
@@ -153,6 +153,13 @@ def test_dem_run_killed_or_interrupted_then_resumed_equals_clean_run(tmp_path):
         pytest.skip("the run finished before it could be killed")
     resumed = _twin("run", "--resume", str(killed))
     assert resumed.wait(timeout=600) == 0, resumed.stderr.read()
+    return clean, killed
+
+
+def test_dem_run_killed_or_interrupted_then_resumed_equals_clean_run(tmp_path):
+    args = ["drop_ysz_150mm", "--set", "dem.duration_s=1.5e-3", "--set", "output.interval_s=1e-5",
+            "--checkpoint-every", "1e-4", "--no-progress"]
+    clean, killed = _clean_and_killed_then_resumed(args, tmp_path)
     assert _figures(killed) == _figures(clean)
 
     # Ctrl-C: checkpoint, one line telling how to resume, exit 130; the resume ends the same
@@ -195,15 +202,7 @@ def test_twin_run_killed_then_resumed_equals_clean_run(tmp_path):
                               "angle_deg": 30, "rate_degps": 10, "ramp_s": 0.5}],
                  "coupling": {"servo_frequency_hz": 100.0}, "duration_s": 4.0}}))
     args = [str(scenario), "--checkpoint-every", "0.05", "--no-progress"]
-    clean, killed = tmp_path / "clean", tmp_path / "killed"
-    assert _twin("run", *args, "--out", str(clean)).wait(timeout=600) == 0
-    process = _twin("run", *args, "--out", str(killed))
-    _wait_for(killed / "checkpoint" / "checkpoint.npz", timeout_s=600)
-    process.send_signal(signal.SIGKILL)
-    process.wait(timeout=60)
-    if (killed / "results.json").exists():
-        pytest.skip("the run finished before it could be killed")
-    assert _twin("run", "--resume", str(killed)).wait(timeout=600) == 0
+    clean, killed = _clean_and_killed_then_resumed(args, tmp_path)
     assert _figures(killed) == _figures(clean)
     with np.load(clean / "timeseries.npz") as a, np.load(killed / "timeseries.npz") as b:
         assert a.files == b.files
