@@ -14,7 +14,8 @@ it never happens without being asked.
 
 Studies come from the modules of :data:`STUDY_MODULES`, each with ``CI_STUDIES`` (name -> ci
 scenario), ``run_ci_study(name, seed, overrides)`` (the seed varies the bed) and
-``regression_figures(results)``; a module not present yet is skipped.
+``regression_figures(results)``; they are imported when a study is first looked up, so that
+``twin`` commands other than regress do not load them.
 """
 
 from __future__ import annotations
@@ -87,17 +88,12 @@ def run_regress(args) -> int:
 
 
 def registry() -> dict[str, object]:
-    """Study name -> the module running it, over :data:`STUDY_MODULES` (absent ones skipped);
-    InputError if two modules register the same name."""
+    """Study name -> the module running it, over :data:`STUDY_MODULES`; InputError if two
+    modules register the same name."""
     found: dict[str, object] = {}
     for module_name in STUDY_MODULES:
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as exc:
-            if exc.name != module_name:
-                raise
-            continue
-        for name in getattr(module, "CI_STUDIES", {}):
+        module = importlib.import_module(module_name)
+        for name in module.CI_STUDIES:
             if name in found:
                 raise InputError(f"{module_name}.CI_STUDIES", f"study {name!r} is registered "
                                  f"by {found[name].__name__} too")
