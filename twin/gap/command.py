@@ -21,8 +21,10 @@ def add_gap_parser(sub) -> None:
                    help="training record folders")
     d.add_argument("--holdout", nargs="+", type=Path, default=[], metavar="RECORD",
                    help="held-out record folders (not fitted; measure the shrink)")
-    d.add_argument("--effects", nargs="+", choices=list(LIBRARY), metavar="EFFECT",
-                   help=f"candidate effects (default all: {', '.join(LIBRARY)})")
+    d.add_argument("--effects", nargs="*", choices=list(LIBRARY), metavar="EFFECT",
+                   help=f"candidate effects (default all: {', '.join(LIBRARY)}); none given: "
+                        "only where the gap lies (no fit; e.g. coupled study records, whose "
+                        "fits run whole studies)")
     d.add_argument("--out", type=Path, required=True, help="report folder")
     s = gap.add_parser("selftest", help="blind trials on synthetic records with a hidden effect")
     s.add_argument("--trials", type=int, default=7, help="number of trials (default 7)")

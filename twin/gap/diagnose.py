@@ -31,7 +31,7 @@ import numpy as np
 from scipy import optimize, stats
 
 from dem.schema import apply_override, load_yaml_file
-from twin.gap import probes
+from twin.gap import coupled, probes
 from twin.gap.effect_library import LIBRARY, Effect, combined
 from twin.gap.observables import Term, scalar_term, spectrum_terms, tracks_term
 from twin.gap.records import Record
@@ -41,6 +41,8 @@ BIC_MARGIN = 10.0
 COLLECTION_SEEDS = 4
 GRID_1D = 9
 GRID_2D = (29, 5)
+COARSE_GRID = 5
+"""Grid points per parameter (3 for two or more) of a fit that runs whole coupled studies."""
 
 
 def probe_kinds(record: Record) -> set[str]:
@@ -88,15 +90,18 @@ class Twin:
             return nominal
         raw_base = self.raw(record, [])
         fresh = self._evaluate(record, self.raw(record, effect.overrides(raw_base, values)), kinds)
-        by_name = {t.name: t for t in fresh}
-        return [by_name.get(t.name, t) for t in nominal]
+        by_key = {t.key: t for t in fresh}
+        return [by_key.get(t.key, t) for t in nominal]
 
     def _evaluate(self, record: Record, raw: dict, kinds: set[str] | None) -> list[Term]:
         out = []
-        for obs in record.observables:
-            if kinds is None or obs.probe in kinds:
-                value, sigma = predict_scalar(raw, obs)
-                out.append(scalar_term(record.name, obs, value, sigma))
+        chosen = [o for o in record.observables if kinds is None or o.probe in kinds]
+        study = [o for o in chosen if o.probe in coupled.STUDIES]
+        predicted = dict(zip(map(id, study), coupled.predict(raw, record.scenario_path.name,
+                                                             study))) if study else {}
+        for obs in chosen:
+            value, sigma = predicted.get(id(obs)) or predict_scalar(raw, obs)
+            out.append(scalar_term(record.name, obs, value, sigma))
         if record.tracks is not None and (kinds is None or "tracks" in kinds):
             out.append(tracks_term(record.name, record.tracks,
                                    probes.replay_tracks(raw, record.tracks)))
@@ -185,6 +190,10 @@ def fit_effect(twin: Twin, records: list[Record], effect: Effect, start=None) ->
     """Minimise the training deviance of `effect` over its prior (module docstring)."""
     f = _objective(twin, records, effect)
     k = len(effect.parameters)
+    if start is None and any(o.probe in coupled.STUDIES and o.probe in effect.touches
+                             for r in records for o in r.observables):
+        u0, hess = _coarse_fit(f, k)
+        return _fit(twin, records, effect, u0, _sigma(hess, u0, effect))
     if start is not None:
         u0 = np.array(start, dtype=float)
     elif k == 1:
@@ -210,15 +219,50 @@ def fit_effect(twin: Twin, records: list[Record], effect: Effect, start=None) ->
                                 options={"xatol": 2e-3, "fatol": 0.05, "maxfev": 30 * k,
                                          "initial_simplex": simplex})
         u0 = res.x if res.fun <= f(u0) else u0
+    return _fit(twin, records, effect, u0, _curvature_sigma(f, u0, effect))
+
+
+def _fit(twin: Twin, records: list[Record], effect: Effect, u0: np.ndarray,
+         sigma: dict) -> Fit:
     values = {p.name: p.from_unit(float(x)) for p, x in zip(effect.parameters, u0)}
-    sigma = _curvature_sigma(f, u0, effect)
     terms = [t for r in records for t in twin.terms(r, effect, values)]
     dev, _, n = total(terms)
-    return Fit(effect, values, sigma, dev, dev + k * math.log(max(n, 1)), terms)
+    return Fit(effect, values, sigma, dev, dev + len(u0) * math.log(max(n, 1)), terms)
+
+
+def _coarse_fit(f, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum of D on a coarse grid (:data:`COARSE_GRID`) refined by a quadratic model (one
+    more evaluation at its vertex), and the model's Hessian: for fits that run whole coupled
+    studies (minutes each), whose seed noise a smooth model averages. 1-D: the parabola through
+    the best grid point and its neighbours; more: least squares over the grid."""
+    n = COARSE_GRID if k == 1 else 3
+    axes = [np.linspace(0.0, 1.0, n)] * k
+    mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, k)
+    scores = np.array([f(u) for u in mesh])
+    best = int(np.argmin(scores))
+    use = np.arange(len(mesh))
+    if k == 1:
+        first = min(max(best - 1, 0), n - 3)
+        use = np.arange(first, first + 3)
+    pairs = [(i, j) for i in range(k) for j in range(i, k)]
+    u = mesh[use]
+    design = np.hstack([np.ones((len(u), 1)), u] + [(u[:, i] * u[:, j])[:, None]
+                                                   for i, j in pairs])
+    coef, *_ = np.linalg.lstsq(design, scores[use], rcond=None)
+    grad = coef[1:k + 1]
+    hess = np.zeros((k, k))
+    for (i, j), c in zip(pairs, coef[k + 1:]):
+        hess[i, j] = hess[j, i] = c * (2.0 if i == j else 1.0)
+    u0 = mesh[best]
+    if np.all(np.linalg.eigvalsh(hess) > 0):
+        vertex = np.clip(np.linalg.solve(hess, -grad), 0.0, 1.0)
+        if f(vertex) < scores[best]:
+            u0 = vertex
+    return u0, hess
 
 
 def _curvature_sigma(f, u0: np.ndarray, effect: Effect, h: float = 0.01) -> dict:
-    """One-sigma parameter uncertainty from the Hessian of D in unit space (σ² = 2 H⁻¹)."""
+    """One-sigma parameter uncertainty from the central-difference Hessian of D at `u0`."""
     k = len(u0)
     hess = np.zeros((k, k))
     base = f(u0)
@@ -238,6 +282,12 @@ def _curvature_sigma(f, u0: np.ndarray, effect: Effect, h: float = 0.01) -> dict
         for j in range(i):
             hess[i, j] = hess[j, i] = (at(i, 1, j, 1) - at(i, 1, j, -1) - at(i, -1, j, 1) +
                                        at(i, -1, j, -1)) / (4 * h * h)
+    return _sigma(hess, u0, effect)
+
+
+def _sigma(hess: np.ndarray, u0: np.ndarray, effect: Effect) -> dict:
+    """One-sigma parameter uncertainty from the Hessian of D in unit space (σ² = 2 H⁻¹)."""
+    k = len(u0)
     out = {}
     try:
         cov = 2.0 * np.linalg.inv(hess)
@@ -257,7 +307,8 @@ def _curvature_sigma(f, u0: np.ndarray, effect: Effect, h: float = 0.01) -> dict
 
 def gap_table(terms: list[Term]) -> list[dict]:
     """Terms ranked by significance, JSON-ready."""
-    rows = [{"record": t.record, "observable": t.name, "kind": t.kind, "z": t.z,
+    rows = [{"record": t.record, "observable": t.name, "phase": t.phase or "-",
+             "region": t.region or "-", "kind": t.kind, "z": t.z,
              "p_value": t.p_value, "deviance": t.deviance, "null_mean": t.null_mean,
              "n_points": t.n_points, **t.summary} for t in terms]
     return sorted(rows, key=lambda r: -r["z"])
@@ -273,7 +324,8 @@ def heldout(twin: Twin, records: list[Record], fit: Fit | None) -> dict | None:
     d1, _, _ = total(after)
     rows = []
     for b, a in zip(before, after):
-        rows.append({"record": b.record, "observable": b.name, "z_before": b.z, "z_after": a.z,
+        rows.append({"record": b.record, "observable": b.name, "phase": b.phase or "-",
+                     "region": b.region or "-", "z_before": b.z, "z_after": a.z,
                      "excess_before": b.excess, "excess_after": a.excess,
                      "reduction": (b.excess - a.excess) / b.excess if b.excess > 0 else None})
     excess0, excess1 = max(d0 - null, 0.0), max(d1 - null, 0.0)
@@ -288,7 +340,7 @@ def diagnose(train: list[Record], holdout: list[Record] | None = None,
     """Run the three steps of the module docstring; returns a JSON-ready result."""
     twin = twin or Twin()
     holdout = holdout or []
-    names = effect_names or list(LIBRARY)
+    names = list(LIBRARY) if effect_names is None else list(effect_names)
     nominal = [t for r in train for t in twin.terms(r)]
     d0, null, n = total(nominal)
     result = {
@@ -299,7 +351,9 @@ def diagnose(train: list[Record], holdout: list[Record] | None = None,
         "seed_scatter": "drop, pair, rolling, track and signal probes hold given particle "
                         "states and do not depend on the seed: their twin sigma is the "
                         "numerical floor; the collection probe is run over "
-                        f"{COLLECTION_SEEDS} seeds",
+                        f"{COLLECTION_SEEDS} seeds; coupled study observables over "
+                        f"{coupled.SEEDS} bed seeds (or the regress baseline's seeds where the "
+                        "conditions equal its ci study)",
         "nominal": {"deviance": d0, "null_mean": null, "n_points": n,
                     "total_p_value": total_p_value(nominal),
                     "significant": significant(nominal)},

@@ -21,6 +21,8 @@ keys as ``--set``), so a fitted effect is a scenario change a user can make:
 ``touches`` lists the probes an effect can change at all (cohesion acts only between particles,
 contact effects not in free flight, the arm not in the DEM probes); the others keep their
 nominal prediction. This is exact, not an approximation: the effect's force is zero there.
+Whole coupled study runs (twin.gap.coupled) feel every DEM effect; the arm's only in the scoop
+chain (the Dual-Rasp arm of the collection studies holds its joints, no disturbance).
 """
 
 from __future__ import annotations
@@ -32,8 +34,10 @@ from typing import Callable
 
 from dem import effects as dem_effects
 
+COUPLED = frozenset({"scoop_chain", "dual_rasp_collection"})
+"""Whole coupled study runs (twin.gap.coupled): every DEM effect acts in them."""
 DEM_PROBES = frozenset({"drop_restitution", "pair_restitution", "rolling_distance", "tracks",
-                        "collection_ratio"})
+                        "collection_ratio"}) | COUPLED
 
 
 @dataclass(frozen=True)
@@ -118,18 +122,19 @@ LIBRARY = {
                (Parameter("gas_density_kgm3", "kg/m^3", 0.2, 2.0),), DEM_PROBES, _gas_drag),
         Effect("cohesion", "JKR adhesion between grains (dem.effects.cohesion)",
                (Parameter("work_of_adhesion_Jm2", "J/m^2", 0.02, 1.0),),
-               frozenset({"pair_restitution"}), _cohesion),
+               frozenset({"pair_restitution"}) | COUPLED, _cohesion),
         Effect("rolling_resistance", "grain shape as added EPSD2 rolling friction",
                (Parameter("shape_rolling_friction", "-", 0.01, 0.1),),
-               frozenset({"rolling_distance"}), _rolling),
+               frozenset({"rolling_distance"}) | COUPLED, _rolling),
         Effect("arm_compliance", "gravity-scaled arm vibration (§4.4.1, eq. 4.31-4.32)",
                (Parameter("natural_frequency_hz", "Hz", 2.0, 7.0),
                 Parameter("stiffness_scaling_exponent", "-", 0.5, 1.5, log=False)),
-               frozenset({"signals"}), _arm),
+               frozenset({"signals", "scoop_chain"}), _arm),
         Effect("velocity_dependent_restitution",
                "viscoelastic damping: COR falls with impact speed",
                (Parameter("dissipative_constant_s", "s", 1e-6, 1e-5),),
-               frozenset({"drop_restitution", "pair_restitution", "rolling_distance"}), _vdr),
+               frozenset({"drop_restitution", "pair_restitution", "rolling_distance"}) | COUPLED,
+               _vdr),
     )
 }
 """The effect library, by name."""

@@ -46,6 +46,13 @@ class Term:
     null_var: float
     n_points: int
     summary: dict = field(default_factory=dict)
+    phase: str = ""
+    region: str = ""
+
+    @property
+    def key(self) -> tuple[str, str, str]:
+        """(observable, phase, region): one row of the "where" table."""
+        return self.name, self.phase, self.region
 
     @property
     def p_value(self) -> float:
@@ -74,7 +81,8 @@ def scalar_term(record: str, obs, twin_value: float, twin_sigma: float) -> Term:
     r = (twin_value - obs.value) / sigma
     return Term(record, obs.name, "scalar", r * r, 1.0, 2.0, 1,
                 {"record_value": obs.value, "twin_value": twin_value, "sigma": sigma,
-                 "standardised": r, "probe": obs.probe, **obs.args})
+                 "twin_sigma": twin_sigma, "standardised": r, "probe": obs.probe, **obs.args},
+                obs.phase, obs.region)
 
 
 def _cubic(tau: np.ndarray):
@@ -175,5 +183,5 @@ def spectrum_terms(record: str, signals, phases: dict, twin: dict[str, np.ndarra
                             WHITTLE_MEAN * k, WHITTLE_VAR * k, k,
                             {"phase": phase, "channel": channel, "bins": k,
                              "peak_hz_record": peak_rec, "peak_hz_twin": peak_twin,
-                             "resolution_hz": float(freq[1])}))
+                             "resolution_hz": float(freq[1])}, phase))
     return out

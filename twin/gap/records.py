@@ -50,13 +50,16 @@ class RecordError(InputError):
 
 @dataclass(frozen=True)
 class Observable:
-    """A scalar measurement predicted by a twin probe."""
+    """A scalar measurement predicted by a twin probe, or by a whole coupled study run (probe =
+    the study kind of twin.gap.coupled), optionally of one phase or one region."""
 
     name: str
     probe: str
     value: float
     sigma: float
     args: dict[str, float]
+    phase: str = ""
+    region: str = ""
 
 
 @dataclass(frozen=True)
@@ -172,7 +175,7 @@ def load_record(folder: Path | str) -> Record:
     scenario_path = _scenario_path(doc, scenario, folder)
     conditions = _conditions(doc, raw.get("conditions") or {})
     phases = _phases(doc, raw.get("phases") or {})
-    observables = _observables(doc, raw.get("observables") or {})
+    observables = _observables(doc, raw.get("observables") or {}, scenario_path)
     tracks = _tracks(doc, raw["tracks"], folder) if raw.get("tracks") else None
     signals = _signals(doc, raw["signals"], folder) if raw.get("signals") else None
     if not (observables or tracks or signals):
@@ -225,19 +228,25 @@ def _phases(doc: _Located, raw: Any) -> dict[str, tuple[float, float]]:
     return out
 
 
-def _observables(doc: _Located, raw: Any) -> list[Observable]:
+def _observables(doc: _Located, raw: Any, scenario_path: Path) -> list[Observable]:
     if not isinstance(raw, dict):
         raise doc.error(("observables",), "observables: expected {name: {probe, value, sigma, "
-                                          "...}}")
+                                          "...}} or coupled-study observables {name: {value, "
+                                          "sigma}}")
     out = []
+    kind = None
     for name, item in raw.items():
         keys = ("observables", name)
         if not isinstance(item, dict):
             raise doc.error(keys, f"observables.{name}: expected a mapping with probe, value, "
                                   "sigma and the probe's arguments")
+        if "probe" not in item:
+            kind = kind or _study_kind(doc, scenario_path)
+            out.extend(_study_observables(doc, keys, item, kind, scenario_path))
+            continue
         probe = item.get("probe")
         if probe not in PROBES:
-            raise doc.error(keys + ("probe",) if "probe" in item else keys,
+            raise doc.error(keys + ("probe",),
                             f"observables.{name}.probe: {probe!r} is not a probe; "
                             f"probes: {', '.join(PROBES)}")
         required, optional = PROBES[probe]
@@ -257,6 +266,66 @@ def _observables(doc: _Located, raw: Any) -> list[Observable]:
                      for k, v in optional.items()})
         out.append(Observable(str(name), probe, value, sigma, args))
     return out
+
+
+def _study_kind(doc: _Located, scenario_path: Path) -> str:
+    """The coupled study kind of the record's scenario ("" if it is none)."""
+    from dem.schema import load_yaml_file
+    from twin.gap.coupled import study_kind
+
+    try:
+        return study_kind(load_yaml_file(scenario_path)) or ""
+    except InputError as exc:
+        raise doc.error(("scenario",), exc.message) from None
+
+
+def _study_observables(doc: _Located, keys: tuple, item: dict, kind: str,
+                       scenario_path: Path) -> list[Observable]:
+    """A coupled-study observable: {value, sigma}, or {phase or region: {value, sigma}}."""
+    from twin.gap.coupled import STUDIES
+
+    name = keys[-1]
+    if not kind:
+        raise doc.error(keys, f"observables.{name}: no probe given, and scenario "
+                              f"{scenario_path.name} is not a coupled study (a scoop chain or "
+                              f"a Dual-Rasp collection); probes: {', '.join(PROBES)}")
+    figures = STUDIES[kind]
+    if name not in figures:
+        raise doc.error(keys, f"observables.{name}: not an observable of {scenario_path.name} "
+                              f"(a {kind.replace('_', ' ')}); observables: "
+                              f"{', '.join(figures)}; or give a probe ({', '.join(PROBES)})")
+    figure = figures[name]
+    if not figure.dimension:
+        return [_study_entry(doc, keys, item, kind, figure.unit, "", "")]
+    out = []
+    for label, entry in item.items():
+        if label not in figure.labels:
+            raise doc.error(keys + (label,), f"observables.{name}: {label!r} is not a "
+                                             f"{figure.dimension} of this observable; "
+                                             f"{figure.dimension}s: {', '.join(figure.labels)}")
+        phase, region = (label, "") if figure.dimension == "phase" else ("", label)
+        out.append(_study_entry(doc, keys + (label,), entry, kind, figure.unit, phase, region))
+    if not out:
+        raise doc.error(keys, f"observables.{name}: expected {{{figure.dimension}: {{value, "
+                              f"sigma}}}} with {figure.dimension}s {', '.join(figure.labels)}")
+    return out
+
+
+def _study_entry(doc: _Located, keys: tuple, entry: Any, kind: str, unit: str, phase: str,
+                 region: str) -> Observable:
+    where = ".".join(map(str, keys))
+    if not isinstance(entry, dict) or "value" not in entry or "sigma" not in entry:
+        raise doc.error(keys, f"{where}: expected {{value, sigma}}")
+    for key in entry:
+        if key not in ("value", "sigma"):
+            raise doc.error(keys + (key,), f"{where}: unknown key {key!r}; allowed: sigma, value")
+    value = _number(doc, keys + ("value",), entry["value"])
+    sigma = _number(doc, keys + ("sigma",), entry["sigma"], positive=True)
+    low, high = (0.0, 1.0) if unit == "-" else (0.0, math.inf)
+    if not low <= value <= high:
+        raise doc.error(keys + ("value",), f"{where}.value: {value:g} outside "
+                                           f"{'[0, 1] (a fraction)' if unit == '-' else '>= 0 g'}")
+    return Observable(str(keys[1]), kind, value, sigma, {}, phase, region)
 
 
 def _csv_rows(file: Path, required: tuple[str, ...], allowed_extra) -> tuple[list[str], list]:

@@ -18,12 +18,12 @@ def _fmt(value, digits: int = 4) -> str:
 
 
 def _where_rows(rows: list[dict], limit: int = 15) -> list[str]:
-    lines = ["| record | observable | z | record value | twin value | detail |",
-             "|---|---|---:|---:|---:|---|"]
+    lines = ["| record | observable | phase | region | z | record value | twin value | detail |",
+             "|---|---|---|---|---:|---:|---:|---|"]
     for r in rows[:limit]:
         if r["kind"] == "scalar":
             rec, twin = _fmt(r["record_value"]), _fmt(r["twin_value"])
-            detail = f"σ = {_fmt(r['sigma'], 3)}"
+            detail = f"σ = {_fmt(r['sigma'], 3)} (twin {_fmt(r['twin_sigma'], 3)})"
         elif r["kind"] == "tracks":
             rec = _fmt(r["speed_ratio_record_median"])
             twin = _fmt(r["speed_ratio_twin_median"])
@@ -36,10 +36,10 @@ def _where_rows(rows: list[dict], limit: int = 15) -> list[str]:
         else:
             rec, twin = _fmt(r["peak_hz_record"]), _fmt(r["peak_hz_twin"])
             detail = f"peak Hz, Whittle over {r['bins']} bins"
-        lines.append(f"| {r['record']} | {r['observable']} | {_fmt(r['z'], 3)} | {rec} | "
-                     f"{twin} | {detail} |")
+        lines.append(f"| {r['record']} | {r['observable']} | {r['phase']} | {r['region']} | "
+                     f"{_fmt(r['z'], 3)} | {rec} | {twin} | {detail} |")
     if len(rows) > limit:
-        lines.append(f"| ... | {len(rows) - limit} more in diagnosis.json | | | | |")
+        lines.append(f"| ... | {len(rows) - limit} more in diagnosis.json | | | | | | |")
     return lines
 
 
@@ -86,11 +86,12 @@ def markdown(result: dict) -> str:
         out.append(f"Deviance {_fmt(held['deviance_before'])} -> {_fmt(held['deviance_after'])}"
                    f" (noise-only mean {_fmt(held['null_mean'])}): gap reduction "
                    f"{_fmt(held['reduction'], 3)}.")
-        out += ["", "| record | observable | z before | z after | reduction |",
-                "|---|---|---:|---:|---:|"]
+        out += ["", "| record | observable | phase | region | z before | z after | reduction |",
+                "|---|---|---|---|---:|---:|---:|"]
         for r in held["observables"]:
-            out.append(f"| {r['record']} | {r['observable']} | {_fmt(r['z_before'], 3)} | "
-                       f"{_fmt(r['z_after'], 3)} | {_fmt(r['reduction'], 3)} |")
+            out.append(f"| {r['record']} | {r['observable']} | {r['phase']} | {r['region']} | "
+                       f"{_fmt(r['z_before'], 3)} | {_fmt(r['z_after'], 3)} | "
+                       f"{_fmt(r['reduction'], 3)} |")
     return "\n".join(out) + "\n"
 
 
@@ -102,8 +103,9 @@ def plot(result: dict, file: Path) -> None:
     import matplotlib.pyplot as plt
 
     rows = result["where"][:20]
-    after = {(r["record"], r["observable"]): r["z"] for r in result.get("residual") or []}
-    labels = [f"{r['record']}\n{r['observable']}" for r in rows]
+    after = {_row_key(r): r["z"] for r in result.get("residual") or []}
+    labels = [f"{r['record']}\n" + " ".join(v for v in (r["observable"], r["phase"], r["region"])
+                                           if v != "-") for r in rows]
     fig, ax = plt.subplots(figsize=(9, 0.35 * len(rows) + 1.5))
     y = range(len(rows))
     ax.barh([v + 0.2 for v in y], [r["z"] for r in rows], height=0.4, label="nominal twin")
@@ -111,8 +113,8 @@ def plot(result: dict, file: Path) -> None:
         best = (result.get("fit") or result.get("best_partial") or {}).get("effect", "")
         label = f"with {best}" if result["effect"] != "unexplained" else \
             f"with the best candidate, {best} (not accepted)"
-        ax.barh([v - 0.2 for v in y], [after.get((r["record"], r["observable"]), 0.0)
-                                       for r in rows], height=0.4, label=label)
+        ax.barh([v - 0.2 for v in y], [after.get(_row_key(r), 0.0) for r in rows], height=0.4,
+                label=label)
     ax.set_yticks(list(y), labels, fontsize=6)
     ax.invert_yaxis()
     ax.set_xlabel("normal-equivalent z of the discrepancy (capped at 40)")
@@ -121,6 +123,10 @@ def plot(result: dict, file: Path) -> None:
     fig.tight_layout()
     fig.savefig(file, dpi=110)
     plt.close(fig)
+
+
+def _row_key(row: dict) -> tuple:
+    return row["record"], row["observable"], row["phase"], row["region"]
 
 
 def write(result: dict, out: Path) -> Path:

@@ -1,0 +1,241 @@
+"""Observables of whole coupled study runs: the scoop sample chain and the Dual-Rasp collection.
+
+A record whose scenario is a coupled study (a ``kind: twin`` scenario of ``twin/studies.py``,
+the scoop chain, or of ``twin/collection_studies.py``, a Dual-Rasp collection) may measure the
+study's figures. The twin predicts them by running the whole study at the record's conditions
+with the study module's own runner (``run_scoop_chain``, ``run_case``) and figures
+(``regression_figures``, plus the grains per region at the end):
+
+* scoop chain (§4.4): ``collection_efficiency`` (sample over the full cavity's capacity),
+  ``collected_mass_g`` (the sample), ``total_loss``, ``delivered_fraction``,
+  ``retained_fraction`` (shares of the sample), ``loss_by_phase`` per phase, and
+  ``mass_in_region_g`` per region at the end: ``scoop`` (in the cavity), ``chamber`` (delivered
+  into the instrument chamber), ``spilled`` (sample grains resting elsewhere), ``bed`` (grains
+  never in the sample);
+* Dual-Rasp collection (§4.3.2): ``collection_efficiency`` (in the cup over mobilised),
+  ``collected_mass_g``, ``retention``, ``entered_fraction``, and ``mass_in_region_g`` at the end:
+  ``cup``, ``spilled`` (mobilised grains resting outside the cup or gone), ``bed`` (never
+  mobilised).
+
+Shares are fractions (0-1), masses grams (grain count times the bed grain's mass).
+
+Seed-to-seed scatter: the study is run with bed seeds 0 .. :data:`SEEDS` - 1 (the seed varies
+the bed, as in ``twin regress``); the twin's value is their mean and its sigma
+``s sqrt(1 + 1/n)`` (one more realisation: the record is one test, one bed) with s the standard
+deviation over the seeds, at least one grain's worth (a figure moves in steps of one grain, and
+three seeds that all lose no grain in a phase do not show a zero scatter). Where the record's
+conditions leave the scenario equal to a ci study of the regress baseline
+(``regress/baseline.json``), the baseline's per-seed figures are used and nothing is run.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from dem.errors import InputError
+from dem.schema import apply_override
+
+SEEDS = 3
+"""Bed seeds per twin prediction (the regress baseline's count)."""
+
+
+@dataclass(frozen=True)
+class Figure:
+    """One observable of a study: its unit, its dimension and labels, and how it is read.
+
+    ``read(figures, label)`` returns (value, one grain's worth) from the flat figures of a run
+    (:func:`flat_figures`); ``needs(label)`` the flat keys it reads.
+    """
+
+    unit: str
+    dimension: str                    # "" (scalar) | "phase" | "region"
+    labels: tuple[str, ...]
+    needs: Callable[[str], tuple[str, ...]]
+    read: Callable[[dict, str], tuple[float, float]]
+
+
+def _share(key: str, of: str):
+    """A percentage figure `key` of a count `of` as a fraction, one grain = 1 / count."""
+    return (lambda label: (key.format(label), of),
+            lambda f, label: (f[key.format(label)] / 100.0, 1.0 / max(f[of], 1.0)))
+
+
+def _mass(key: str):
+    """A grain count `key` as grams, one grain = the grain's mass."""
+    return (lambda label: (key.format(label), "grain_mass_g"),
+            lambda f, label: (f[key.format(label)] * f["grain_mass_g"], f["grain_mass_g"]))
+
+
+def _capacity_share(f: dict, label: str) -> tuple[float, float]:
+    # collection_pct = sample / capacity: one grain is collection_pct / sample
+    pct, n = f["collection_pct"], max(f["sample_particles"], 1.0)
+    return pct / 100.0, (pct / 100.0) / n if pct > 0 else 0.0
+
+
+def _mobilised_share(f: dict, label: str) -> tuple[float, float]:
+    return f["collection_pct"] / 100.0, 1.0 / max(f["mobilised_particles"], 1.0)
+
+
+STUDIES = {
+    "scoop_chain": {
+        "collection_efficiency": Figure("-", "", (), lambda label: (
+            "collection_pct", "sample_particles"), _capacity_share),
+        "collected_mass_g": Figure("g", "", (), *_mass("sample_particles")),
+        "total_loss": Figure("-", "", (), *_share("total_loss_pct", "sample_particles")),
+        "delivered_fraction": Figure("-", "", (), *_share("delivered_pct", "sample_particles")),
+        "retained_fraction": Figure("-", "", (), *_share("retained_pct", "sample_particles")),
+        "loss_by_phase": Figure("-", "phase", ("ascend", "move_to_lander", "deposit"),
+                                *_share("loss_{}_pct", "sample_particles")),
+        "mass_in_region_g": Figure("g", "region", ("scoop", "chamber", "spilled", "bed"),
+                                   *_mass("region_{}_particles")),
+    },
+    "dual_rasp_collection": {
+        "collection_efficiency": Figure("-", "", (), lambda label: (
+            "collection_pct", "mobilised_particles"), _mobilised_share),
+        "collected_mass_g": Figure("g", "", (), *_mass("region_cup_particles")),
+        "retention": Figure("-", "", (), *_share("retained_pct", "sample_particles")),
+        "entered_fraction": Figure("-", "", (), *_share("entered_pct", "mobilised_particles")),
+        "mass_in_region_g": Figure("g", "region", ("cup", "spilled", "bed"),
+                                   *_mass("region_{}_particles")),
+    },
+}
+"""Observables of each coupled study kind, by name (module docstring)."""
+
+_REGION_CLASSES = {
+    # region -> accounting class at the end of the run
+    "scoop_chain": {"scoop": "in_scoop", "chamber": "delivered", "spilled": "lost",
+                    "bed": "in_bed"},
+    "dual_rasp_collection": {"cup": "collected", "spilled": "lost", "bed": "in_bed"},
+}
+_MODULES = {"scoop_chain": "twin.studies", "dual_rasp_collection": "twin.collection_studies"}
+_RUNS: dict[str, dict] = {}
+
+
+def study_kind(raw: dict) -> str | None:
+    """The coupled study a scenario mapping is (a key of :data:`STUDIES`), or None: a scoop
+    chain collects into its ``scoop`` volume, a Dual-Rasp collection into the ``cup`` mesh."""
+    twin = raw.get("twin") if isinstance(raw, dict) else None
+    if raw.get("kind") != "twin" or not isinstance(twin, dict) or not isinstance(
+            raw.get("dem"), dict):
+        return None
+    volume = twin.get("collection_volume")
+    meshes = [b.get("mesh") for b in (twin.get("coupling") or {}).get("bodies") or []
+              if isinstance(b, dict)]
+    if volume == "scoop" and "scoop" in meshes:
+        return "scoop_chain"
+    if volume == "cup" and "cup" in meshes:
+        return "dual_rasp_collection"
+    return None
+
+
+def grain_mass_g(raw: dict) -> float:
+    """Mass of one bed grain (g): the bed's radius and its material's density."""
+    bed = raw["dem"]["particles"]["bed"]
+    density = float(raw["dem"]["materials"][bed["material"]]["density_kgm3"])
+    return 1e3 * density * 4.0 / 3.0 * math.pi * float(bed["radius_m"]) ** 3
+
+
+def _module(kind: str):
+    import importlib
+
+    return importlib.import_module(_MODULES[kind])
+
+
+def run_figures(raw: dict, seed: int) -> dict[str, float]:
+    """Flat figures of one run of the study `raw` with bed seed `seed` (memoised): the study
+    module's ``regression_figures``, the grains per region at the end and the grain mass."""
+    kind = study_kind(raw)
+    key = json.dumps([raw, seed], sort_keys=True, default=str)
+    if key in _RUNS:
+        return _RUNS[key]
+    module = _module(kind)
+    if kind == "scoop_chain":
+        seeded = copy.deepcopy(raw)
+        apply_override(seeded, f"dem.particles.bed.seed={int(seed)}")  # as run_ci_study does
+        results = module.run_scoop_chain(seeded, seed)
+        end = results["accounting"]["end"]
+    else:
+        results = module.run_case(raw, seed)
+        end = results["accounting"]
+    figures = {k: float(v) for k, v in module.regression_figures(results).items()}
+    figures.update({f"region_{region}_particles": float(end[cls])
+                    for region, cls in _REGION_CLASSES[kind].items()})
+    if kind == "dual_rasp_collection":
+        figures["mobilised_particles"] = float(end["mobilised"])
+    figures["grain_mass_g"] = grain_mass_g(raw)
+    _RUNS[key] = figures
+    return figures
+
+
+def baseline_figures(raw: dict, scenario_file: str) -> list[dict] | None:
+    """Per-seed flat figures of the regress baseline where `raw` (the record's scenario with
+    its conditions) equals the ci study of file name `scenario_file` unchanged; else None."""
+    from twin import regress
+    from twin.scenario import load_raw
+
+    kind = study_kind(raw)
+    for name, module in regress.registry().items():
+        if module.__name__ != _MODULES[kind] or module.CI_STUDIES[name] != scenario_file:
+            continue
+        library = load_raw(module.SCENARIO_DIR / scenario_file)
+        if _physics(library) != _physics(raw) or not regress.BASELINE_FILE.is_file():
+            return None
+        stored = regress.load_baseline(regress.BASELINE_FILE)["figures"]
+        prefix = f"{name}."
+        keys = [k[len(prefix):] for k in stored if k.startswith(prefix)]
+        if not keys:
+            return None
+        n = min(len(stored[prefix + k]["seeds"]) for k in keys)
+        out = [{k: float(stored[prefix + k]["seeds"][i]) for k in keys} for i in range(n)]
+        for figures in out:
+            figures["grain_mass_g"] = grain_mass_g(raw)
+        return out
+    return None
+
+
+def _physics(raw: dict) -> str:
+    """The parts of a scenario that change a run (dem and twin blocks; the bed seed is the
+    run's seed)."""
+    dem = copy.deepcopy(raw.get("dem"))
+    dem["particles"]["bed"].pop("seed", None)
+    return json.dumps([dem, raw.get("twin")], sort_keys=True, default=str)
+
+
+def predict(raw: dict, scenario_file: str, observables) -> list[tuple[float, float]]:
+    """Twin value and one-sigma twin scatter of each coupled observable (module docstring).
+
+    Args:
+        raw: the record's scenario with its conditions (and any effect) applied.
+        scenario_file: the scenario's file name (to find its regress baseline).
+        observables: ``twin.gap.records.Observable`` with probe = the study kind.
+    """
+    kind = study_kind(raw)
+    if kind is None:
+        raise InputError("scenario", "not a coupled study (a scoop chain of twin/studies.py or "
+                                     "a Dual-Rasp collection of twin/collection_studies.py)")
+    figures = STUDIES[kind]
+    runs = baseline_figures(raw, scenario_file)
+    if runs is not None and not all(set(figures[o.name].needs(_label(o))) <= set(runs[0])
+                                    for o in observables):
+        runs = None
+    if runs is None:
+        runs = [run_figures(raw, seed) for seed in range(SEEDS)]
+    out = []
+    for obs in observables:
+        fig = figures[obs.name]
+        read = np.array([fig.read(r, _label(obs)) for r in runs])  # [n, (value, grain)]
+        values = read[:, 0]
+        s = float(values.std(ddof=1)) if len(values) > 1 else 0.0
+        out.append((float(values.mean()),
+                    max(s * math.sqrt(1.0 + 1.0 / len(values)), float(read[:, 1].mean()))))
+    return out
+
+
+def _label(obs) -> str:
+    return obs.phase or obs.region
