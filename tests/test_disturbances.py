@@ -79,6 +79,17 @@ def test_natural_frequency_and_exponent_are_effective(plan):
     assert f0 == pytest.approx(f1g, rel=1e-6) and a0 == pytest.approx(a1g, rel=1e-6)
 
 
+def test_stiffness_gravity_sets_the_case_study_stiffness(plan):
+    # §4.4.2 case study 3: Enceladus' 0.113 m/s² with 1 % stiffness gives the 1 % figures
+    # (30 mm deposit peak, 10 % frequency), the scenario's own g would give 1.15 % (26.4 mm).
+    f1, _ = measure(plan, 9.81)
+    f, amplitude = measure(plan, 0.113, stiffness_gravity_mps2=0.0981)
+    assert amplitude * 1e3 == pytest.approx(30.0, rel=0.02)  # 2 %: as in the test above
+    assert f / f1 == pytest.approx(0.1, rel=0.01)
+    _, own = measure(plan, 0.113)
+    assert own * 1e3 == pytest.approx(30.0 * 0.0981 / 0.113, rel=0.02)
+
+
 def test_eq_4_31_is_the_second_derivative_of_eq_4_32(plan):
     model = DisturbanceModel(load(DisturbanceConfig, {"enabled": True}), plan.windows, 0.981)
     w = plan.window("deposit")

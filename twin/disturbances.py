@@ -19,6 +19,11 @@ deposit peak at 0.1 g while also saying the amplitude "increased of one order of
 (0.3 mm → 3 mm). Eq. 4.32 with the stated scaling gives 3.0 mm; this module follows the
 equations. (Table 4.38 also lists 0.918 m/s² for 10 % of Earth's gravity, 9.81 · 0.1 = 0.981.)
 
+The g of the stiffness law is the scenario's gravity unless ``stiffness_gravity_mps2`` names
+another: §4.4.2's case study 3 runs at Enceladus' 0.113 m/s² (table 4.38) with "1% full RA's
+stiffness", and its figures are those of 1 % (frequency "about 10%", deposit peak "about 30 mm",
+ascend "about 20 mm"), not of 0.113 / 9.81 = 1.15 % (10.7 %, 26 mm, 16 mm).
+
 Axes: the dissertation's Y is vertical, X horizontal; here they are the world z and x axes.
 """
 
@@ -71,6 +76,10 @@ class DisturbanceConfig:
     stiffness_scaling_exponent: float = spec(
         "n in k ∝ (g / 9.81 m/s²)^n (arm stiffness vs gravity; 1 in §4.4.1)", default=1.0, ge=0
     )
+    stiffness_gravity_mps2: float | None = spec(
+        "g of the stiffness law (§4.4.2's case studies: 1 % stiffness at Enceladus' 0.113 m/s² "
+        "is g = 0.0981); null: the scenario's gravity", unit="m/s^2", default=None, gt=0,
+    )
     natural_frequency_hz: float = spec(
         "the arm's natural frequency at 1 g (IBARM: 3.5 Hz); disturbance frequencies scale with it",
         unit="Hz", default=IBARM_NATURAL_FREQUENCY_HZ, gt=0,
@@ -107,7 +116,9 @@ class DisturbanceModel:
             raise InputError(path, f"gravity must be > 0 to scale the arm, got {gravity_mps2}")
         self.config = config
         exponent = config.stiffness_scaling_exponent
-        self.stiffness_ratio = (gravity_mps2 / EARTH_GRAVITY_MPS2) ** exponent
+        stiffness_g = (gravity_mps2 if config.stiffness_gravity_mps2 is None
+                       else config.stiffness_gravity_mps2)
+        self.stiffness_ratio = (stiffness_g / EARTH_GRAVITY_MPS2) ** exponent
         self.frequency_scale = (config.natural_frequency_hz / IBARM_NATURAL_FREQUENCY_HZ
                                 * math.sqrt(self.stiffness_ratio))
         self.natural_frequency_hz = config.natural_frequency_hz * math.sqrt(self.stiffness_ratio)
