@@ -141,3 +141,62 @@ def test_collection_figures_pass_regress_on_the_committed_baseline(ci_runs):
         measured.update(regress.figures_of(name, result))
     rows = regress.compare(regress.load_baseline(regress.BASELINE_FILE), measured)
     assert rows and all(r["ok"] for r in rows), regress.format_table(rows)
+
+
+def _plate_guide():
+    # A flat "guide" facing the focus (origin) at x = -0.05 m, y -0.1..0.1 m, z 0..0.05 m;
+    # vertex columns at y = 0.002 m (within 5 mm of the symmetry plane) and rows at z = 0.03 m.
+    ys, zs = (-0.1, 0.002, 0.1), (0.0, 0.03, 0.05)
+    vertices = np.array([[-0.05, y, z] for y in ys for z in zs])
+    faces = []
+    for i in range(2):
+        for j in range(2):
+            a, b, c, d = 3 * i + j, 3 * i + j + 1, 3 * (i + 1) + j, 3 * (i + 1) + j + 1
+            faces += [[a, c, b], [b, c, d]]
+    return vertices, np.array(faces)
+
+
+def test_free_flow_counts_each_grain_once_at_its_shell_crossing():
+    # 18 grains fly straight out of the focus at 1 m/s, elevations -87..83° every 10° in the
+    # symmetry plane (forward = -x); a slow grain hovers across the 20 mm shell (7 crossings
+    # outwards) moving straight up; one grain crosses inwards, one is not eligible, one stays
+    # inside. Checks every 3 ms: the rays cross at 20 ms between two checks.
+    theta = np.radians(np.arange(-87.0, 84.0, 10.0))
+    rays = np.stack([-np.cos(theta), np.zeros_like(theta), np.sin(theta)], axis=1)
+    n = len(rays) + 4
+    crossings = cs.ShellCrossings(n, radius_m=0.020)
+    eligible = np.ones(n, bool)
+    eligible[-2] = False
+    focus = np.zeros(3)
+    for t in np.arange(31) * 0.003:
+        position = np.zeros((n, 3))
+        velocity = np.zeros((n, 3))
+        position[:18], velocity[:18] = rays * t, rays
+        position[18] = [0.0, 0.0, 0.020 + 0.005 * math.sin(2 * math.pi * t / 0.0125)]
+        velocity[18] = [0.0, 0.0, 0.1]
+        position[19] = [0.0, 0.0, max(0.030 - t, 0.005)]                      # inwards
+        velocity[19] = [0.0, 0.0, -1.0]
+        position[20], velocity[20] = rays[9] * t, rays[9]                # not eligible
+        position[21] = [0.0, 0.0, 0.010]                                 # stays inside
+        crossings.update(position, velocity, focus, eligible)
+    assert crossings.counted.tolist() == [True] * 19 + [False] * 3
+    # back along the straight path onto the shell: exactly R (float rounding only)
+    assert np.linalg.norm(crossings.point_m[:19], axis=1) == pytest.approx(0.020, rel=1e-12)
+    assert crossings.velocity_mps[:18] == pytest.approx(rays)
+
+    # The plate subtends elevations 0..45° from the focus in the symmetry plane: the rays at
+    # 3, 13, 23, 33, 43° hit it, the hovering grain (90°) does not: 5 of 19 grains, however
+    # many checks the hovering grain spent near the shell. With the inlet at (-0.05, 0, 0.08)
+    # the 33° and 43° rays hit nearer the inlet (48, 33 mm) than the focus (60, 68 mm); the 23°
+    # ray's hit is 4.5 mm nearer the focus. The near-inlet vertices of the plane span 31-45°.
+    vertices, faces = _plate_guide()
+    counted = crossings.counted
+    shares = cs.guide_shares(crossings.point_m[counted], crossings.velocity_mps[counted],
+                             vertices, faces, focus, np.array([-0.05, 0.0, 0.08]))
+    assert shares["intercepted_pct"] == pytest.approx(100 * 5 / 19, abs=1e-3)
+    assert shares["elevation_span_deg"] == pytest.approx((0.0, 45.0))
+    assert shares["elevation_plane_pct"] == pytest.approx(100 * 5 / 19, abs=1e-3)
+    assert shares["near_inlet_pct"] == pytest.approx(100 * 2 / 19, abs=1e-3)
+    assert shares["near_inlet_elevation_span_deg"] == pytest.approx(
+        (math.degrees(math.atan2(0.03, 0.05)), 45.0))
+    assert shares["near_inlet_elevation_plane_pct"] == pytest.approx(100 * 2 / 19, abs=1e-3)

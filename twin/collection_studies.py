@@ -39,15 +39,18 @@ Measured per grain (:class:`CupTracker`, every :data:`TRACK_EVERY` MuJoCo steps)
   in bed (never mobilised; a loose 1 % g bed has contact-free grains too);
   ``classified_once`` counts the grains in exactly one class (must equal the total).
 
-Free flow (:func:`free_flow_figures`): at every tracked instant, the mobilised grains in flight
-between :data:`SOURCE_SHELL_M` from the rasp focus (the tooth-tip gap, ``rasp_focus_site``) are
-pooled; their speed, elevation and azimuth (``dem.metrics``, forward = −x, from the cutters
-towards the guide) give the §4.3.1.2 statistics and filling bands. The guide's share is found by
-casting each pooled velocity as a straight ray from the focus at the guide mesh (its sampling
-pose): *intercepted* (hits the guide), *near the inlet* (hits it closer to the cup inlet than to
-the focus), and the plane shares of figures 4.40/4.41/4.44/4.45: the share of the elevation
-angles inside the guide's elevation span in the symmetry plane, of the azimuth angles inside its
-azimuth span at the flow's median elevation.
+Free flow (:func:`free_flow_figures`): each mobilised grain counts once, in flight as it first
+leaves the control shell of :data:`CROSSING_RADIUS_M` around the rasp focus (the tooth-tip gap,
+``rasp_focus_site``), with its velocity there (flux weighted: a grain hovering near the cutters
+counts as often as one of the fast stream, once; :class:`ShellCrossings`). Their speed, elevation
+and azimuth (``dem.metrics``, forward = −x, from the cutters towards the guide) give the §4.3.1.2
+statistics and filling bands. The guide's share (:func:`guide_shares`) casts each grain's
+velocity as a straight ray from its crossing point at the guide mesh (its sampling pose):
+*intercepted* (hits the guide), *near the inlet* (hits it closer to the cup inlet than to the
+focus), and the plane shares of figures 4.40/4.41/4.44/4.45: the share of the elevation angles
+inside the elevation span the guide subtends from the focus in the symmetry plane, of the
+azimuth angles inside its azimuth span at the median elevation of the grains inside that span,
+each also for the part of the guide nearer the inlet than the focus.
 """
 
 from __future__ import annotations
@@ -408,19 +411,65 @@ def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None) -> dic
 # ---------------------------------------------------------------------------- free flow
 
 
-SOURCE_SHELL_M = (0.010, 0.030)
-"""Distance from the rasp focus of the free-flow control volume: past the teeth (6.5 mm
-radius), before the guide's nearest point (30 mm)."""
+CROSSING_RADIUS_M = 0.020
+"""Radius of the control shell around the rasp focus whose crossings sample the free flow:
+past the teeth (6.5 mm tip radius), before the guide's nearest point (30 mm)."""
+
+
+class ShellCrossings:
+    """Each grain's first outward crossing of a sphere around a moving focus (§4.3.1.2 control
+    volume, flux weighted): a grain that leaves through the shell counts once, with its velocity
+    and its position on the shell at the crossing, however long it stays near the shell.
+
+    Checks are discrete: a grain crosses between two checks where its distance from the focus
+    goes from below `radius_m` to at least `radius_m`; the crossing point is its current
+    position moved back along its (straight, ballistic) velocity onto the sphere.
+    """
+
+    def __init__(self, n: int, radius_m: float = CROSSING_RADIUS_M):
+        self.radius_m = radius_m
+        self.counted = np.zeros(n, bool)
+        self.point_m = np.zeros((n, 3))
+        self.velocity_mps = np.zeros((n, 3))
+        self._distance_m: np.ndarray | None = None
+
+    def update(self, position_m: np.ndarray, velocity_mps: np.ndarray, focus_m: np.ndarray,
+               eligible: np.ndarray) -> None:
+        """Record the grains that crossed since the last check and are `eligible` now.
+
+        Args: position_m, velocity_mps [n, 3]; focus_m [3]; eligible [n] bool.
+        """
+        offset = position_m - focus_m
+        distance = np.linalg.norm(offset, axis=1)
+        if self._distance_m is not None:
+            new = ((~self.counted) & eligible & (self._distance_m < self.radius_m)
+                   & (distance >= self.radius_m))
+            d, v = offset[new], velocity_mps[new]
+            # |d - v s| = R: the smaller root s >= 0 (time back to the shell); a grain whose
+            # straight path does not meet the sphere is put radially onto it
+            vv, dv = np.einsum("ij,ij->i", v, v), np.einsum("ij,ij->i", d, v)
+            disc = dv**2 - vv * (np.einsum("ij,ij->i", d, d) - self.radius_m**2)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                back = (dv - np.sqrt(np.maximum(disc, 0.0))) / vv
+            straight = (disc >= 0.0) & (vv > 0.0) & (back >= 0.0)
+            radial = focus_m + d * (self.radius_m / distance[new])[:, None]
+            self.point_m[new] = np.where(straight[:, None],
+                                         focus_m + d - v * np.where(straight, back, 0.0)[:, None],
+                                         radial)
+            self.velocity_mps[new] = v
+            self.counted |= new
+        self._distance_m = distance
 
 
 class FlowSampler(GrainTracker):
-    """A :class:`GrainTracker` that also pools the velocities of the thrown grains in flight in
-    the control shell (:data:`SOURCE_SHELL_M`) at every check."""
+    """A :class:`GrainTracker` that also records the thrown grains in flight at their first
+    outward crossing of the control shell (:class:`ShellCrossings`) around the current rasp
+    focus, at every check."""
 
     def __init__(self, run):
         super().__init__(run)
         self.focus_m = np.zeros(3)
-        self.samples: list[np.ndarray] = []
+        self.crossings = ShellCrossings(run.sim.state.n)
 
     def update(self) -> None:
         from dem.status import IN_FLIGHT
@@ -429,10 +478,8 @@ class FlowSampler(GrainTracker):
         # the focus plunges with the head (the site's pose is current after every MuJoCo step)
         self.focus_m = self.run.data.site("rasp_focus_site").xpos.copy()
         state = self.run.sim.state
-        distance = np.linalg.norm(state.position_m - self.focus_m, axis=1)
-        chosen = ((state.status == IN_FLIGHT) & self.mobilised()
-                  & (distance >= SOURCE_SHELL_M[0]) & (distance <= SOURCE_SHELL_M[1]))
-        self.samples.append(state.velocity_mps[chosen].copy())
+        self.crossings.update(state.position_m, state.velocity_mps, self.focus_m,
+                              (state.status == IN_FLIGHT) & self.mobilised())
 
 
 def ray_hits(origin_m: np.ndarray, directions: np.ndarray, vertices_m: np.ndarray,
@@ -456,7 +503,7 @@ def ray_hits(origin_m: np.ndarray, directions: np.ndarray, vertices_m: np.ndarra
             u = np.einsum("nfk,fk->nf", p, s) * inv
             v = np.einsum("nk,fk->nf", d[:, 0], q) * inv
             t = np.einsum("fk,fk->f", e2, q)[None, :] * inv
-        hit = (np.abs(det) > 1e-15) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+            hit = (np.abs(det) > 1e-15) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
         out[lo:lo + chunk] = np.where(hit, t, np.inf).min(axis=1)
     return out
 
@@ -473,45 +520,82 @@ def guide_pose(run) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return vertices, np.asarray(mesh.faces), data.site("cup_inlet_site").xpos.copy()
 
 
-def free_flow_figures(run, sampler: "FlowSampler") -> dict:
-    """Free-flow metrics (§4.3.1.2) of the thrown grains and the guide's share of them."""
-    from dem.metrics import dispersion_angles_deg, flow_metrics
+FORWARD, UP = (-1.0, 0.0, 0.0), (0.0, 0.0, 1.0)
+"""Flow frame of the free-flow metrics: forward from the cutters towards the guide, up."""
 
-    forward, up = (-1.0, 0.0, 0.0), (0.0, 0.0, 1.0)
-    velocity = np.concatenate(sampler.samples) if sampler.samples else np.zeros((0, 3))
-    metrics = flow_metrics(np.zeros_like(velocity), velocity, None, forward, up)
+
+def guide_shares(point_m: np.ndarray, velocity_mps: np.ndarray, vertices_m: np.ndarray,
+                 faces: np.ndarray, focus_m: np.ndarray, inlet_m: np.ndarray) -> dict:
+    """Shares (%) of the sampled grains the guide can intercept (figures 4.40, 4.41, 4.44, 4.45).
+
+    Each grain flies on as a straight ray from `point_m` along `velocity_mps`: *intercepted*
+    where it hits the guide, *near the inlet* where it hits it closer to the cup inlet than to
+    the focus. The plane shares are those of the elevation angles inside the elevation span the
+    guide subtends from the focus in the symmetry plane (within 5 mm of it) and of the azimuth
+    angles inside its azimuth span at the median elevation of the grains inside that elevation
+    span (vertices within 5°), each also for the part of the guide nearer the inlet than the
+    focus.
+
+    Args: point_m, velocity_mps [n, 3] (n >= 1); vertices_m [V, 3], faces [F, 3] (world);
+        focus_m, inlet_m [3].
+    """
+    from dem.metrics import dispersion_angles_deg
+
+    speed = np.linalg.norm(velocity_mps, axis=1)
+    directions = velocity_mps / np.maximum(speed, 1e-12)[:, None]
+    hit_m = np.array([ray_hits(p, d[None, :], vertices_m, faces)[0]
+                      for p, d in zip(point_m, directions)]) if len(point_m) else np.zeros(0)
+    hit = np.isfinite(hit_m)
+    end = point_m + directions * np.where(hit, hit_m, 0.0)[:, None]
+    near = hit & (np.linalg.norm(end - inlet_m, axis=1) < np.linalg.norm(end - focus_m, axis=1))
+    elevation, azimuth = dispersion_angles_deg(velocity_mps, FORWARD, UP)
+    v_el, v_az = dispersion_angles_deg(vertices_m - focus_m, FORWARD, UP)
+    v_near = (np.linalg.norm(vertices_m - inlet_m, axis=1)
+              < np.linalg.norm(vertices_m - focus_m, axis=1))
+    plane = np.abs(vertices_m[:, 1] - focus_m[1]) < 0.005
+
+    def span(angles, mask):
+        return (float(angles[mask].min()), float(angles[mask].max())) if mask.any() else None
+
+    # the azimuth plane through the stream the guide faces: the median elevation of the grains
+    # inside the guide's elevation span (of all grains where none is)
+    el_span = span(v_el, plane)
+    facing = (elevation >= el_span[0]) & (elevation <= el_span[1]) if el_span else None
+    median = np.median(elevation[facing] if facing is not None and facing.any() else elevation)
+    at_median = np.abs(v_el - median) < 5.0
+
+    def share(angles, bounds):
+        return 0.0 if bounds is None else round(100.0 * float(np.mean(
+            (angles >= bounds[0]) & (angles <= bounds[1]))), 3)
+
+    spans = {"elevation": el_span, "azimuth": span(v_az, at_median),
+             "near_inlet_elevation": span(v_el, plane & v_near),
+             "near_inlet_azimuth": span(v_az, at_median & v_near)}
+    return {"intercepted_pct": round(100.0 * hit.mean(), 3),
+            "near_inlet_pct": round(100.0 * near.mean(), 3),
+            **{f"{k}_span_deg": v for k, v in spans.items()},
+            **{f"{k}_plane_pct": share(elevation if k.endswith("elevation") else azimuth, v)
+               for k, v in spans.items()}}
+
+
+def free_flow_figures(run, sampler: "FlowSampler") -> dict:
+    """Free-flow metrics (§4.3.1.2) of the thrown grains at their shell crossing (each grain
+    once, :class:`ShellCrossings`) and the guide's share of them (:func:`guide_shares`)."""
+    from dem.metrics import flow_metrics
+
+    crossed = sampler.crossings.counted
+    velocity = sampler.crossings.velocity_mps[crossed]
+    metrics = flow_metrics(np.zeros_like(velocity), velocity, None, FORWARD, UP)
     figures = {"flow": {name: {"count": m.count, "mean": m.mean, "p25": m.p25, "p50": m.p50,
                                "p75": m.p75,
                                "bands": {str(k): list(v) for k, v in m.bands.items()}}
                         for name, m in metrics.items()},
-               "flow_samples": int(len(velocity)),
+               "flow_samples": int(crossed.sum()),
                "mobilised": int(sampler.mobilised().sum())}
-    if len(velocity) == 0:
-        return figures
-    vertices, faces, inlet = guide_pose(run)
-    focus = sampler.focus_m
-    speed = np.linalg.norm(velocity, axis=1)
-    directions = velocity / np.maximum(speed, 1e-12)[:, None]
-    distance = ray_hits(focus, directions, vertices, faces)
-    hit = np.isfinite(distance)
-    point = focus + directions * np.where(hit, distance, 0.0)[:, None]
-    near = hit & (np.linalg.norm(point - inlet, axis=1) < np.linalg.norm(point - focus, axis=1))
-    elevation, azimuth = dispersion_angles_deg(velocity, forward, up)
-    v_el, v_az = dispersion_angles_deg(vertices - focus, forward, up)
-    plane = np.abs(vertices[:, 1] - focus[1]) < 0.005
-    at_median = np.abs(v_el - np.median(elevation)) < 5.0
-    el_span = (float(v_el[plane].min()), float(v_el[plane].max()))
-    az_span = ((float(v_az[at_median].min()), float(v_az[at_median].max()))
-               if at_median.any() else (0.0, 0.0))
-    figures["guide"] = {
-        "intercepted_pct": round(100.0 * hit.mean(), 3),
-        "near_inlet_pct": round(100.0 * near.mean(), 3),
-        "elevation_span_deg": el_span, "azimuth_span_deg": az_span,
-        "elevation_plane_pct": round(100.0 * float(np.mean(
-            (elevation >= el_span[0]) & (elevation <= el_span[1]))), 3),
-        "azimuth_plane_pct": round(100.0 * float(np.mean(
-            (azimuth >= az_span[0]) & (azimuth <= az_span[1]))), 3),
-    }
+    if len(velocity):
+        vertices, faces, inlet = guide_pose(run)
+        figures["guide"] = guide_shares(sampler.crossings.point_m[crossed], velocity, vertices,
+                                        faces, sampler.focus_m, inlet)
     return figures
 
 
@@ -627,16 +711,19 @@ def markdown(results: dict) -> str:
         lines += [""]
     if "free_flow" in results:
         lines += ["## Free flow (cutters only)", "",
-                  "| case | samples | speed p25/p50/p75 m/s | elevation p25/p50/p75 ° | "
-                  "azimuth p25/p50/p75 ° | guide: intercepted / near inlet / elevation plane /"
-                  " azimuth plane % |", "|---|---|---|---|---|---|"]
+                  "| case | grains crossing | speed p25/p50/p75 m/s | elevation p25/p50/p75 ° | "
+                  "azimuth p25/p50/p75 ° | guide: intercepted / near inlet % | elevation / "
+                  "azimuth plane % | near inlet: elevation / azimuth plane % |",
+                  "|---|---|---|---|---|---|---|---|"]
         for k, r in results["free_flow"].items():
             f, g = r["flow"], r.get("guide") or {}
             q = [" / ".join(f"{f[m][p]:.3g}" for p in ("p25", "p50", "p75"))
                  for m in ("speed_mps", "elevation_deg", "azimuth_deg")]
-            shares = " / ".join(str(g.get(x, "-")) for x in (
-                "intercepted_pct", "near_inlet_pct", "elevation_plane_pct", "azimuth_plane_pct"))
-            lines.append(f"| {k} | {r['flow_samples']} | {q[0]} | {q[1]} | {q[2]} | {shares} |")
+            shares = [" / ".join(str(g.get(f"{x}_pct", "-")) for x in pair) for pair in (
+                ("intercepted", "near_inlet"), ("elevation_plane", "azimuth_plane"),
+                ("near_inlet_elevation_plane", "near_inlet_azimuth_plane"))]
+            lines.append(f"| {k} | {r['flow_samples']} | {q[0]} | {q[1]} | {q[2]} | "
+                         + " | ".join(shares) + " |")
         lines += ["", "Dissertation: up to 37 % (elevation) and 50 % (azimuth) intercepted, "
                   "25-35 % near the cup inlet.", ""]
     if "speed" in results:
