@@ -22,8 +22,11 @@ Shares are fractions (0-1), masses grams (grain count times the bed grain's mass
 Seed-to-seed scatter: the study is run with bed seeds 0 .. :data:`SEEDS` - 1 (the seed varies
 the bed, as in ``twin regress``); the twin's value is their mean and its sigma
 ``s sqrt(1 + 1/n)`` (one more realisation: the record is one test, one bed) with s the standard
-deviation over the seeds, at least one grain's worth (a figure moves in steps of one grain, and
-three seeds that all lose no grain in a phase do not show a zero scatter). Where the record's
+deviation over the seeds. Three seeds estimate s only to about 50 %, so it has a floor: for a
+share p of the N grains of the sample (or of the mobilised grains) the binomial
+``sqrt(p (1 - p) / N)`` (each grain is lost or kept: the measured seed scatter of the ci chains
+is of this size) and at least one grain, 1 / N (three seeds that lose no grain in a phase do
+not show a zero scatter); for a mass one grain's mass. Where the record's
 conditions leave the scenario equal to a ci study of the regress baseline
 (``regress/baseline.json``), the baseline's per-seed figures are used and nothing is run.
 """
@@ -49,60 +52,66 @@ SEEDS = 3
 class Figure:
     """One observable of a study: its unit, its dimension and labels, and how it is read.
 
-    ``read(figures, label)`` returns (value, one grain's worth) from the flat figures of a run
-    (:func:`flat_figures`); ``needs(label)`` the flat keys it reads.
+    ``read(figures, label)`` returns (value, scale) from the flat figures of one run
+    (:func:`run_figures`): for a share of N grains, scale = N, and the twin's sigma is at least
+    the binomial ``sqrt(p (1 - p) / N)`` (each grain lost or kept) and one grain, 1 / N; for a
+    mass or a share of a fixed capacity, scale = one grain's worth, the floor.
+    ``needs(label)`` lists the flat keys it reads.
     """
 
     unit: str
     dimension: str                    # "" (scalar) | "phase" | "region"
     labels: tuple[str, ...]
+    binomial: bool
     needs: Callable[[str], tuple[str, ...]]
     read: Callable[[dict, str], tuple[float, float]]
 
+    def floor(self, value: float, scale: float) -> float:
+        """Least one-sigma scatter of the figure at mean `value` and mean `scale`."""
+        if not self.binomial:
+            return scale
+        n = max(scale, 1.0)
+        return max(math.sqrt(max(value * (1.0 - value), 0.0) / n), 1.0 / n)
 
-def _share(key: str, of: str):
-    """A percentage figure `key` of a count `of` as a fraction, one grain = 1 / count."""
-    return (lambda label: (key.format(label), of),
-            lambda f, label: (f[key.format(label)] / 100.0, 1.0 / max(f[of], 1.0)))
+
+def _share(key: str, of: str, dimension: str = "", labels: tuple = ()) -> Figure:
+    """A percentage figure `key` of a grain count `of`, as a fraction."""
+    return Figure("-", dimension, labels, True, lambda label: (key.format(label), of),
+                  lambda f, label: (f[key.format(label)] / 100.0, f[of]))
 
 
-def _mass(key: str):
-    """A grain count `key` as grams, one grain = the grain's mass."""
-    return (lambda label: (key.format(label), "grain_mass_g"),
-            lambda f, label: (f[key.format(label)] * f["grain_mass_g"], f["grain_mass_g"]))
+def _mass(key: str, dimension: str = "", labels: tuple = ()) -> Figure:
+    """A grain count `key` as grams."""
+    return Figure("g", dimension, labels, False,
+                  lambda label: (key.format(label), "grain_mass_g"),
+                  lambda f, label: (f[key.format(label)] * f["grain_mass_g"], f["grain_mass_g"]))
 
 
 def _capacity_share(f: dict, label: str) -> tuple[float, float]:
     # collection_pct = sample / capacity: one grain is collection_pct / sample
     pct, n = f["collection_pct"], max(f["sample_particles"], 1.0)
-    return pct / 100.0, (pct / 100.0) / n if pct > 0 else 0.0
-
-
-def _mobilised_share(f: dict, label: str) -> tuple[float, float]:
-    return f["collection_pct"] / 100.0, 1.0 / max(f["mobilised_particles"], 1.0)
+    return pct / 100.0, (pct / 100.0) / n
 
 
 STUDIES = {
     "scoop_chain": {
-        "collection_efficiency": Figure("-", "", (), lambda label: (
+        "collection_efficiency": Figure("-", "", (), False, lambda label: (
             "collection_pct", "sample_particles"), _capacity_share),
-        "collected_mass_g": Figure("g", "", (), *_mass("sample_particles")),
-        "total_loss": Figure("-", "", (), *_share("total_loss_pct", "sample_particles")),
-        "delivered_fraction": Figure("-", "", (), *_share("delivered_pct", "sample_particles")),
-        "retained_fraction": Figure("-", "", (), *_share("retained_pct", "sample_particles")),
-        "loss_by_phase": Figure("-", "phase", ("ascend", "move_to_lander", "deposit"),
-                                *_share("loss_{}_pct", "sample_particles")),
-        "mass_in_region_g": Figure("g", "region", ("scoop", "chamber", "spilled", "bed"),
-                                   *_mass("region_{}_particles")),
+        "collected_mass_g": _mass("sample_particles"),
+        "total_loss": _share("total_loss_pct", "sample_particles"),
+        "delivered_fraction": _share("delivered_pct", "sample_particles"),
+        "retained_fraction": _share("retained_pct", "sample_particles"),
+        "loss_by_phase": _share("loss_{}_pct", "sample_particles", "phase",
+                                ("ascend", "move_to_lander", "deposit")),
+        "mass_in_region_g": _mass("region_{}_particles", "region",
+                                  ("scoop", "chamber", "spilled", "bed")),
     },
     "dual_rasp_collection": {
-        "collection_efficiency": Figure("-", "", (), lambda label: (
-            "collection_pct", "mobilised_particles"), _mobilised_share),
-        "collected_mass_g": Figure("g", "", (), *_mass("region_cup_particles")),
-        "retention": Figure("-", "", (), *_share("retained_pct", "sample_particles")),
-        "entered_fraction": Figure("-", "", (), *_share("entered_pct", "mobilised_particles")),
-        "mass_in_region_g": Figure("g", "region", ("cup", "spilled", "bed"),
-                                   *_mass("region_{}_particles")),
+        "collection_efficiency": _share("collection_pct", "mobilised_particles"),
+        "collected_mass_g": _mass("region_cup_particles"),
+        "retention": _share("retained_pct", "sample_particles"),
+        "entered_fraction": _share("entered_pct", "mobilised_particles"),
+        "mass_in_region_g": _mass("region_{}_particles", "region", ("cup", "spilled", "bed")),
     },
 }
 """Observables of each coupled study kind, by name (module docstring)."""
@@ -229,11 +238,12 @@ def predict(raw: dict, scenario_file: str, observables) -> list[tuple[float, flo
     out = []
     for obs in observables:
         fig = figures[obs.name]
-        read = np.array([fig.read(r, _label(obs)) for r in runs])  # [n, (value, grain)]
+        read = np.array([fig.read(r, _label(obs)) for r in runs])  # [n, (value, scale)]
         values = read[:, 0]
+        mean = float(values.mean())
         s = float(values.std(ddof=1)) if len(values) > 1 else 0.0
-        out.append((float(values.mean()),
-                    max(s * math.sqrt(1.0 + 1.0 / len(values)), float(read[:, 1].mean()))))
+        out.append((mean, max(s * math.sqrt(1.0 + 1.0 / len(values)),
+                              fig.floor(mean, float(read[:, 1].mean())))))
     return out
 
 
