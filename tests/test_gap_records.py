@@ -92,3 +92,42 @@ def test_bad_observable_names_the_key(good, tmp_path):
     err = _error(folder)
     line = next(i for i, s in enumerate(text.splitlines(), 1) if "probe: drop_test" in s)
     assert err.path.endswith(f"record.yaml:{line}:12") and "not a probe" in err.message
+
+
+def _with_track_regions(good, tmp_path, regions: str):
+    folder = _copy(good["tracks_train"], tmp_path / "r")
+    text = (folder / "record.yaml").read_text()
+    text = text.replace("  position_sigma_m:", f"  regions:\n{regions}  position_sigma_m:", 1)
+    (folder / "record.yaml").write_text(text)
+    return folder
+
+
+def test_track_regions_split_the_tracks_term(good, tmp_path):
+    from twin.gap.diagnose import Twin
+
+    folder = _with_track_regions(good, tmp_path, (
+        "    west: {min_m: [-1, -1, -1], max_m: [0, 1, 1]}\n"
+        "    east: {min_m: [0, -1, -1], max_m: [1, 1, 1]}\n"))
+    record = load_record(folder)
+    groups = record.tracks.by_region()
+    assert set(groups) == {"west", "east"} and sum(map(len, groups.values())) == 16
+    split = [t for t in Twin().terms(record) if t.kind == "tracks"]
+    whole = [t for t in Twin().terms(load_record(good["tracks_train"])) if t.kind == "tracks"]
+    assert sorted(t.region for t in split) == ["east", "west"] and whole[0].region == ""
+    # the χ² is a sum over tracks: the regions' terms add up to the whole (round-off)
+    assert sum(t.deviance for t in split) == pytest.approx(whole[0].deviance, rel=1e-9)
+    assert sum(t.n_points for t in split) == whole[0].n_points
+
+
+def test_track_outside_every_region_names_its_first_row(good, tmp_path):
+    folder = _with_track_regions(good, tmp_path,
+                                 "    east: {min_m: [0, -1, -1], max_m: [1, 1, 1]}\n")
+    err = _error(folder)
+    rows = (folder / "tracks.csv").read_text().splitlines()
+    firsts = {}  # track id -> (line, x of its first sample), in file order
+    for i, row in enumerate(rows[1:], 2):
+        firsts.setdefault(row.split(",")[0], (i, float(row.split(",")[2])))
+    track, (line, _) = next((k, v) for k, v in firsts.items() if v[1] < 0)
+    assert f"track {track!r}" in err.message and "in no region" in err.message
+    # the first track starting west, at its first row and its x_m column
+    assert err.path.endswith(f"tracks.csv:{line}:3")

@@ -103,8 +103,10 @@ class Twin:
             value, sigma = predicted.get(id(obs)) or predict_scalar(raw, obs)
             out.append(scalar_term(record.name, obs, value, sigma))
         if record.tracks is not None and (kinds is None or "tracks" in kinds):
-            out.append(tracks_term(record.name, record.tracks,
-                                   probes.replay_tracks(raw, record.tracks)))
+            replayed = probes.replay_tracks(raw, record.tracks)
+            for region, indices in record.tracks.by_region().items():
+                out.append(tracks_term(record.name, record.tracks.subset(indices),
+                                       [replayed[k] for k in indices], region))
         if record.signals is not None and (kinds is None or "signals" in kinds):
             twin = probes.arm_signals(raw, record.phases, record.signals.t_s,
                                       list(record.signals.channels))

@@ -113,8 +113,9 @@ def wasserstein_bootstrap(a: np.ndarray, b: np.ndarray, rng, n_boot: int = 200):
     return w, float(np.std(boot))
 
 
-def tracks_term(record: str, tracks, twin_positions: list[np.ndarray]) -> Term:
-    """χ² of the velocity changes along the tracks, with speed-ratio distributions."""
+def tracks_term(record: str, tracks, twin_positions: list[np.ndarray], region: str = "") -> Term:
+    """χ² of the velocity changes along the tracks (of one region), with speed-ratio
+    distributions."""
     chi2 = 0.0
     ratio_rec, ratio_twin, residual, elev_rec, elev_twin = [], [], [], [], []
     for t, p_rec, p_twin in zip(tracks.t_s, tracks.position_m, twin_positions):
@@ -144,7 +145,7 @@ def tracks_term(record: str, tracks, twin_positions: list[np.ndarray]) -> Term:
                  "speed_ratio_record_median": float(np.median(ratio_rec)),
                  "speed_ratio_twin_median": float(np.median(ratio_twin)),
                  "speed_ratio_wasserstein": w, "speed_ratio_wasserstein_bootstrap_sd": w_sd,
-                 **angles})
+                 **angles}, region=region)
 
 
 def _elevation_azimuth_deg(v: np.ndarray) -> tuple[float, float]:

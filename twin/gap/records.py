@@ -64,13 +64,30 @@ class Observable:
 
 @dataclass(frozen=True)
 class Tracks:
-    """Particle tracks (figure 4.60): per track, times and positions in the scenario frame."""
+    """Particle tracks (figure 4.60): per track, times and positions in the scenario frame, and
+    the named region (a box) its first sample lies in ("" without regions)."""
 
     t_s: list[np.ndarray]
     position_m: list[np.ndarray]
     diameter_m: np.ndarray
     ids: list[str]
     position_sigma_m: float
+    region: tuple[str, ...] = ()
+
+    def by_region(self) -> dict[str, list[int]]:
+        """Track indices per region name ("" : all tracks when no regions are given)."""
+        names = self.region or ("",) * len(self.t_s)
+        out: dict[str, list[int]] = {}
+        for k, name in enumerate(names):
+            out.setdefault(name, []).append(k)
+        return out
+
+    def subset(self, indices: list[int]) -> "Tracks":
+        """The tracks of `indices`."""
+        return Tracks([self.t_s[k] for k in indices], [self.position_m[k] for k in indices],
+                      self.diameter_m[indices], [self.ids[k] for k in indices],
+                      self.position_sigma_m,
+                      tuple(self.region[k] for k in indices) if self.region else ())
 
 
 @dataclass(frozen=True)
@@ -375,15 +392,21 @@ def _csv_rows(file: Path, required: tuple[str, ...], allowed_extra) -> tuple[lis
 def _tracks(doc: _Located, raw: Any, folder: Path) -> Tracks:
     keys = ("tracks",)
     if not isinstance(raw, dict) or "file" not in raw or "position_sigma_m" not in raw:
-        raise doc.error(keys, "tracks: expected {file: tracks.csv, position_sigma_m: ...}")
+        raise doc.error(keys, "tracks: expected {file: tracks.csv, position_sigma_m: ..., "
+                              "regions: {name: {min_m, max_m}} (optional)}")
+    for key in raw:
+        if key not in ("file", "position_sigma_m", "regions"):
+            raise doc.error(keys + (key,), f"tracks: unknown key {key!r}; allowed: file, "
+                                           "position_sigma_m, regions")
     sigma = _number(doc, keys + ("position_sigma_m",), raw["position_sigma_m"], positive=True)
+    boxes = _regions(doc, raw.get("regions") or {})
     file = folder / str(raw["file"])
     header, table = _csv_rows(file, TRACK_COLUMNS, lambda name: name == "diameter_m")
     col = {name: header.index(name) for name in header}
     by_id: dict[str, list] = {}
     for line, values in table:
         by_id.setdefault(values[col["track_id"]], []).append((line, values))
-    t_s, pos, diam, ids = [], [], [], []
+    t_s, pos, diam, ids, regions = [], [], [], [], []
     for track, rows in by_id.items():
         t = np.array([v[col["t_s"]] for _, v in rows])
         steps = np.diff(t)
@@ -407,7 +430,43 @@ def _tracks(doc: _Located, raw: Any, folder: Path) -> Tracks:
         else:
             diam.append(math.nan)
         ids.append(track)
-    return Tracks(t_s, pos, np.array(diam), ids, sigma)
+        if boxes:
+            start = pos[-1][0]
+            inside = [name for name, (lo, hi) in boxes.items()
+                      if np.all(start >= lo) and np.all(start <= hi)]
+            if not inside:
+                raise RecordError(file, rows[0][0], col["x_m"] + 1,
+                                  f"track {track!r} starts at {start.tolist()} m, in no region "
+                                  f"of tracks.regions ({', '.join(boxes)})")
+            regions.append(inside[0])
+    return Tracks(t_s, pos, np.array(diam), ids, sigma, tuple(regions))
+
+
+def _regions(doc: _Located, raw: Any) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """tracks.regions: {name: {min_m: [x, y, z], max_m: [x, y, z]}}, boxes in the scenario
+    frame; a track belongs to the first region holding its first sample."""
+    keys = ("tracks", "regions")
+    if not isinstance(raw, dict):
+        raise doc.error(keys, "tracks.regions: expected {name: {min_m: [x, y, z], max_m: "
+                              "[x, y, z]}}")
+    out = {}
+    for name, box in raw.items():
+        where = keys + (name,)
+        if not isinstance(box, dict) or set(box) != {"min_m", "max_m"}:
+            raise doc.error(where, f"tracks.regions.{name}: expected {{min_m: [x, y, z], "
+                                   "max_m: [x, y, z]}")
+        corners = []
+        for key in ("min_m", "max_m"):
+            if not isinstance(box[key], list) or len(box[key]) != 3:
+                raise doc.error(where + (key,), f"tracks.regions.{name}.{key}: expected [x, y, "
+                                                "z] in m")
+            corners.append(np.array([_number(doc, where + (key, i), box[key][i])
+                                     for i in range(3)]))
+        if np.any(corners[1] <= corners[0]):
+            raise doc.error(where + ("max_m",), f"tracks.regions.{name}: max_m must exceed "
+                                                "min_m on every axis")
+        out[str(name)] = (corners[0], corners[1])
+    return out
 
 
 def _signals(doc: _Located, raw: Any, folder: Path) -> Signals:
