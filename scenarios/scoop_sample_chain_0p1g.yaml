@@ -278,6 +278,7 @@ twin:
     disturbances:
       enabled: true
       stiffness_scaling_exponent: 1.0
+      stiffness_gravity_mps2: 0.981
       natural_frequency_hz: 3.5
       envelope_ramp_s: 0.5
       site: scoop_site

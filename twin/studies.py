@@ -27,8 +27,9 @@ shoulder yaw. The gravity-scaled disturbances of table 4.41 (eq. 4.31–4.32, st
 displace the cavity centre through shoulder pitch, yaw and elbow, each starting upwards (φ = π
 in eq. 4.31, which the dissertation leaves open): at 0.01 g the ascend line is ±18 mm at
 0.35 Hz, and starting downwards would drive the scoop, still in the bed, onto the ground of the
-shallow ci bed. Gravity 9.81 / 0.981 / 0.113 m/s² with 100 / 10 / 1 % arm stiffness (0.981, not
-table 4.38's 0.918, which is not 10 % of 9.81).
+shallow ci bed. Gravity 9.81 / 0.981 / 0.113 m/s² with 100 / 10 / 1.15 % arm stiffness
+(:data:`SCOOP_STIFFNESS`: 0.981, not table 4.38's 0.918, which is not 10 % of 9.81; 1.15 %, not
+case study 3's 1 %, which IBARM cannot realise at this chain's deposit pose).
 
 The bed fills a channel (x along the scoop path; 20 mm wide at ci size: the 8 mm scoop with 2.5
 grains' clearance each side) that covers the scooping path, so the bed cannot slump away; the
@@ -59,6 +60,16 @@ SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 
 SCOOP_GRAVITIES = {"1g": 9.81, "0p1g": 0.981, "0p01g": 0.113}
 """Gravity label -> |g| (m/s²): Earth, 10 % of Earth, Enceladus (table 4.38)."""
+
+SCOOP_STIFFNESS = {"1g": 1.0, "0p1g": 0.1, "0p01g": 0.113 / 9.81}
+"""Gravity label -> arm stiffness as a fraction of the 1 g arm's (k ∝ g, §4.4.1). §4.4.2's case
+studies 1 and 2 have "full" and "10% full RA's stiffness"; case study 3 has "1% full" at 0.113
+m/s², and its figures are those of 1 % (deposit line 30 mm at 10 % of the 1 g frequency), but
+the twin keeps 0.113 / 9.81 = 1.15 % (26.4 mm at 10.7 %): IBARM cannot realise the 1 % deposit
+line at the deposit pose of this chain (measured, MuJoCo only, ci: the arm is 0.9 m long and
+nearly straight, its smallest Jacobian singular value falls from 0.12 to 0.0004 m/rad as the
+line's x component reaches 28 mm, and the elbow whips round at 21.6 s; the 1.15 % line stays
+clear, ≥ 0.05 m/rad). A faithful 1 % chain needs a working pose with more reach margin."""
 
 SCOOP_REFERENCE = {
     "1g": "§4.4.2 case study 1 (tables 4.37-4.41): total loss < 5 %",
@@ -347,7 +358,9 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
         "motions": motions,
         "duration_s": s.duration_s,
         "effects": {"disturbances": {
-            "enabled": True, "stiffness_scaling_exponent": 1.0, "natural_frequency_hz": 3.5,
+            "enabled": True, "stiffness_scaling_exponent": 1.0,
+            "stiffness_gravity_mps2": round(9.81 * SCOOP_STIFFNESS[gravity], 9),
+            "natural_frequency_hz": 3.5,
             "envelope_ramp_s": 0.5, "site": "scoop_site",
             "joints": ["shoulder_pitch_joint", "shoulder_yaw_joint", "elbow_joint"],
             "phases": {name: {**row, "axes": list(row["axes"]), "phase_rad": math.pi}
@@ -365,7 +378,8 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
         "kind": "twin",
         "name": Path(scoop_file_name(gravity, size)).stem,
         "description": (f"Ultrasonic scoop sample chain at {g} m/s² with "
-                        f"{100 * g / 9.81:.3g} % arm stiffness and the gravity-scaled "
+                        f"{100 * SCOOP_STIFFNESS[gravity]:.3g} % arm stiffness and the "
+                        "gravity-scaled "
                         f"disturbances; {size} size: {s.note}."),
         "reference": SCOOP_REFERENCE[gravity],
         "dem": dem,
@@ -393,18 +407,61 @@ class Snapshots:
         self._box = (np.array(volume.min_m), np.array(volume.max_m))
 
     def __call__(self, time_s: float, steps: int, n_particles: int) -> None:
-        import mujoco
-
         state = self.run.sim.state
         position, quaternion, _, _ = self.run.coupler.frames()
-        rotation = np.zeros(9)
-        mujoco.mju_quat2Mat(rotation, quaternion[self._mesh])
-        local = (state.position_m - position[self._mesh]) @ rotation.reshape(3, 3)
-        lo, hi = self._box
         self.time_s.append(float(time_s))
-        self.in_scoop.append(np.all((local >= lo) & (local <= hi), axis=1))
+        self.in_scoop.append(in_box(state.position_m, position[self._mesh],
+                                    quaternion[self._mesh], self._box))
         self.status.append(state.status.copy())
         self.position_m.append(state.position_m.copy())
+
+
+def in_box(position_m: np.ndarray, frame_position_m: np.ndarray, frame_quaternion_wxyz,
+           box: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """bool[N]: which of the points `position_m` [N,3] lie in the box (min_m, max_m) of a frame
+    at `frame_position_m` [3] turned by `frame_quaternion_wxyz` [4] (all world frame, m)."""
+    import mujoco
+
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, np.asarray(frame_quaternion_wxyz, dtype=float))
+    local = (position_m - frame_position_m) @ rotation.reshape(3, 3)
+    return np.all((local >= box[0]) & (local <= box[1]), axis=1)
+
+
+class RecordedSnapshots:
+    """The :class:`Snapshots` of a finished ``twin run`` directory of a scoop chain, rebuilt from
+    its ``particles.npz`` (``twin.particle_frames`` evenly spaced frames) and the scoop pose of
+    ``timeseries.npz`` (joint angles every ``record_every`` MuJoCo steps, interpolated linearly
+    to each frame's time and put through the MJCF kinematics), so a long run can be resumed
+    from its checkpoints and still give :func:`chain_figures`."""
+
+    def __init__(self, run_dir: str | Path):
+        import json
+
+        import mujoco
+
+        run_dir = Path(run_dir)
+        scenario = json.loads((run_dir / "resolved.json").read_text())["twin"]
+        volume = scenario["volumes"][scenario["collection_volume"]]
+        body = next(b["body"] for b in scenario["coupling"]["bodies"]
+                    if b["mesh"] == volume["mesh"] and not b.get("site"))
+        model = mujoco.MjModel.from_xml_path(str(SCENARIO_DIR.parent
+                                                 / scenario["model"]["file"]))
+        data = mujoco.MjData(model)
+        series = np.load(run_dir / "timeseries.npz")
+        particles = np.load(run_dir / "particles.npz")
+        box = (np.array(volume["min_m"]), np.array(volume["max_m"]))
+        self.time_s = particles["t_s"].tolist()
+        self.status = list(particles["status"])
+        self.position_m = list(particles["position_m"])
+        self.in_scoop = []
+        qpos = series["joint_qpos"]
+        for time_s, position in zip(self.time_s, self.position_m):
+            data.qpos[:] = [np.interp(time_s, series["time_s"], qpos[:, j])
+                            for j in range(model.nq)]
+            mujoco.mj_kinematics(model, data)
+            b = model.body(body).id
+            self.in_scoop.append(in_box(position, data.xpos[b], data.xquat[b], box))
 
 
 def cavity_capacity(radius_m: float) -> float:
@@ -476,6 +533,19 @@ def chain_figures(snaps: Snapshots, phases: dict[str, list[float]]) -> dict:
         "retained_pct": round(100.0 * (sample & in_scoop[-1]).sum() / max(n_sample, 1), 4),
         "accounting": accounting,
     }
+
+
+def run_dir_figures(run_dir: str | Path) -> dict:
+    """:func:`chain_figures` and collection of a finished ``twin run`` of a scoop chain."""
+    import json
+
+    run_dir = Path(run_dir)
+    phases = json.loads((run_dir / "results.json").read_text())["phases"]
+    figures = chain_figures(RecordedSnapshots(run_dir), phases)
+    radius = float(np.load(run_dir / "particles.npz")["radius_m"].max())
+    figures["collection_pct"] = round(100.0 * figures["sample_particles"]
+                                      / cavity_capacity(radius), 4)
+    return figures
 
 
 def run_scoop_chain(raw: dict, seed: int = 0, out_dir: str | Path | None = None) -> dict:
