@@ -366,6 +366,10 @@ def diagnose(train: list[Record], holdout: list[Record] | None = None,
         result.update(verdict="no significant gap", effect="none", heldout=None,
                       confidence=_confidence(nominal))
         return result
+    if not names:
+        result.update(verdict="significant gap (no effect fitted)", effect="not fitted",
+                      heldout=None, confidence=_confidence(nominal))
+        return result
     fits = []
     measured = set().union(*(probe_kinds(r) for r in train))
     for name in names:

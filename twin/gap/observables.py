@@ -63,11 +63,14 @@ class Term:
 
     @property
     def z(self) -> float:
-        """Normal-equivalent significance of the discrepancy, capped at 40."""
+        """Normal-equivalent significance of the discrepancy, within ±40 (a perfect match,
+        p = 1, is -40)."""
         if self.kind == "spectrum":
-            return float(min((self.deviance - self.null_mean) / math.sqrt(self.null_var), Z_CAP))
-        p = self.p_value
-        return Z_CAP if p <= 0 else float(min(stats.norm.isf(p), Z_CAP))
+            z = (self.deviance - self.null_mean) / math.sqrt(self.null_var)
+        else:
+            p = self.p_value
+            z = Z_CAP if p <= 0 else stats.norm.isf(p)
+        return float(min(max(z, -Z_CAP), Z_CAP))
 
     @property
     def excess(self) -> float:

@@ -58,6 +58,9 @@ def markdown(result: dict) -> str:
     out += ["", "## 2. Which effect", ""]
     if result["effect"] == "none":
         out.append("No significant gap: no effect is fitted.")
+    elif result["effect"] == "not fitted":
+        out.append("No candidate effect was given (`--effects` with none): where the gap lies "
+                   "only.")
     else:
         out += ["| effect | parameters (± 1σ) | ΔBIC | share of excess removed | residual |",
                 "|---|---|---:|---:|---|"]

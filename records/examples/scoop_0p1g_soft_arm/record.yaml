@@ -1,0 +1,14 @@
+# Synthetic test of the ci scoop sample chain at 0.1 g (a twin run with an effect hidden from
+# the diagnosis: records/examples/README.md), one bed (seed 3, not one of the baseline's).
+# Values are the run's grain counts; the sigmas are assumed: shares 0.02, weighing 0.01 g.
+scenario: scoop_sample_chain_0p1g
+observables:
+  collection_efficiency: {value: 0.368854, sigma: 0.02}
+  collected_mass_g: {value: 0.49944, sigma: 0.01}
+  loss_by_phase:
+    ascend: {value: 0.0, sigma: 0.02}
+    move_to_lander: {value: 0.0, sigma: 0.02}
+    deposit: {value: 0.869565, sigma: 0.02}
+provenance: "synthetic: twin.gap.coupled.run_figures of scenarios/scoop_sample_chain_0p1g.yaml,
+  bed seed 3, 2026-12-14 (runs/gap/make_records2.py; 101 CPU-s): 23 sample grains, 20 lost in
+  the deposit"
