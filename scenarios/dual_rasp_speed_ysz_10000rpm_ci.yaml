@@ -74,7 +74,7 @@ twin:
   model:
     file: models/dual_rasp_arm/scene_grid.xml
     keyframe: home
-  duration_s: 0.18
+  duration_s: 0.3
   motions:
   - type: spin
     name: spin

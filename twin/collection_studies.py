@@ -118,7 +118,10 @@ SIZES = {
     "ci": CollectionSize(
         radius_m=0.0006, bed_length_m=0.030, bed_width_m=0.032, bed_depth_m=0.005,
         clearance_m=0.0015, approach_m=0.0045, soften=True, dt_10000rpm_s=2.5e-6,
-        spin_s={"1g": 0.12, "0p01g": 0.25}, duration_s={"1g": 0.18, "0p01g": 0.55},
+        # 1 g: 0.18 s after the stop the flow has landed (seed 0: 11 of 114 thrown grains still
+        # in flight at 0.30 s, 57 at the former 0.18 s end); at 1 % g it lasts seconds (the
+        # 0.55 s end is a snapshot of a flow mostly in suspension)
+        spin_s={"1g": 0.12, "0p01g": 0.25}, duration_s={"1g": 0.30, "0p01g": 0.55},
         element_size_m=0.004,
         note="1.2 mm grains (Γ = 2.5), E = 0.1 GPa × (RPM/10000)², a 30 × 32 × 5 mm bed, "
              "teeth 3 mm deep by a fast approach; 4 mm guide and cup elements"),
