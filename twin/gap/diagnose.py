@@ -14,7 +14,11 @@ far the gap shrinks on held-out records.
    is no longer significant by the test of 1. If the best effect leaves a significant residual,
    the two best effects are fitted together; if that fails as well the verdict is
    "unexplained" with the residual shown. Fitted values carry a one-sigma uncertainty from the
-   curvature of D (``σ² = 2 (∂²D)⁻¹``, D = -2 ln L).
+   curvature of D (``σ² = 2 (∂²D)⁻¹``, D = -2 ln L). Where the records hold whole coupled
+   study runs the effect acts on (twin.gap.coupled: each evaluation reruns the study over its
+   seeds), the fit is coarse: :data:`COARSE_GRID` points (3 × 3 for two parameters) and one
+   evaluation at the vertex of a quadratic model, whose curvature gives σ. With no candidate
+   effect given, the diagnosis stops after 1.
 3. How far it shrinks: the deviance excess (above its noise-only mean) before and after the
    chosen effect, on held-out records not used in the fit: ``reduction = (E_before - E_after) /
    E_before`` with the excess ``E = max(D - D_null, 0)`` (1: down to the noise level), total and
