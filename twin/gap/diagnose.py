@@ -155,7 +155,7 @@ def significant(terms: list[Term]) -> bool:
     if not terms:
         return False
     z_crit = stats.norm.isf(0.5 * ALPHA / len(terms))
-    return max(t.z for t in terms) > z_crit or total_p_value(terms) < 0.5 * ALPHA
+    return bool(max(t.z for t in terms) > z_crit or total_p_value(terms) < 0.5 * ALPHA)
 
 
 @dataclass
