@@ -141,19 +141,24 @@ def test_every_particle_accounted_in_every_phase(chains):
 
 
 @needs_baseline
-def test_scoop_loss_rises_as_gravity_falls(chains, baseline):
-    # §4.4.2: total loss < 5 % at 1 g, ~25 % at 0.1 g, > 95 % at 0.01 g. At ci size the trend must
-    # hold to within the resolution of a ~20-grain sample: each step down in gravity may not lower
-    # the loss by more than the regression tolerance of the higher gravity's loss (2 grains of its
-    # sample, or 4 sigma of the seed scatter), and the Enceladus loss is far above the Earth loss
-    # (by 30 points at least). docs/studies.md: 1 g and 0.1 g both lose 0-2 grains at ci size.
+def test_scoop_loss_rises_as_gravity_falls(chains):
+    # §4.4.2: total loss < 5 % at 1 g, ~25 % at 0.1 g, > 95 % at 0.01 g. What the ci chain
+    # resolves (docs/studies.md, measured): at 1 g and 0.1 g the disturbance accelerates the
+    # scoop at most 1.5 % and 15 % of g (tests/test_studies.py), so no grain is thrown out and
+    # both lose at most two grains of their ~20-grain sample (0-2 measured over 3 beds each);
+    # the rise from 1 g to 0.1 g is not resolved at ci size: the 0.1 g loss may fall below
+    # the 1 g loss by those two grains at most. At 0.01 g the deposit line (130 % of g) throws
+    # grains out: its loss is at least 30 points above both (measured: 63-76 %).
     names = ("scoop_1g", "scoop_0p1g", "scoop_0p01g")
-    loss = [chains[n]["total_loss_pct"] for n in names]
-    slack = [baseline["figures"][f"{n}.total_loss_pct"]["tolerance"] for n in names]
-    assert loss[0] <= loss[1] + slack[0] + 1e-9 and loss[1] <= loss[2] + slack[1] + 1e-9, loss
-    assert loss[2] - loss[0] >= 30.0 and loss[2] - loss[1] >= 30.0, loss
+    lost = {n: chains[n]["total_loss_pct"] * chains[n]["sample_particles"] / 100 for n in names}
+    loss = {n: chains[n]["total_loss_pct"] for n in names}
     for name in names:
-        assert chains[name]["sample_particles"] >= 10  # the scoop did collect a sample
+        assert chains[name]["sample_particles"] >= 10, name  # the scoop did collect a sample
+    for name in names[:2]:
+        assert lost[name] <= 2 + 1e-3, (name, lost[name])  # (percentages are rounded)
+        assert loss["scoop_0p01g"] - loss[name] >= 30.0, loss
+    two_grains = 200.0 / chains["scoop_0p1g"]["sample_particles"]
+    assert loss["scoop_0p1g"] >= loss["scoop_1g"] - two_grains - 1e-9, loss
 
 
 @needs_baseline
