@@ -127,6 +127,10 @@ def test_changed_conditions_run_the_study_over_seeds(tmp_path):
     assert cup == 0.0 and cup_sigma == pytest.approx(grain_g, rel=1e-12)
     # different beds: the seeds are not one run repeated
     assert len({json.dumps(r, sort_keys=True) for r in runs}) > 1
+    # every run is cached on disk under its scenario and seed; another seed has another file
+    for seed, figures in enumerate(runs):
+        assert json.loads(coupled.cache_file(raw, seed).read_text()) == figures
+    assert coupled.cache_file(raw, 0) != coupled.cache_file(raw, 1)
 
 
 def test_coarse_fit_recovers_a_quadratic_minimum_and_its_curvature():

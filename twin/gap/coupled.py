@@ -28,15 +28,19 @@ share p of the N grains of the sample (or of the mobilised grains) the binomial
 is of this size) and at least one grain, 1 / N (three seeds that lose no grain in a phase do
 not show a zero scatter); for a mass one grain's mass. Where the record's
 conditions leave the scenario equal to a ci study of the regress baseline
-(``regress/baseline.json``), the baseline's per-seed figures are used and nothing is run.
+(``regress/baseline.json``), the baseline's per-seed figures are used and nothing is run;
+otherwise finished runs are cached (:func:`run_figures`).
 """
 
 from __future__ import annotations
 
 import copy
+import functools
+import hashlib
 import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -124,6 +128,9 @@ _REGION_CLASSES = {
 }
 _MODULES = {"scoop_chain": "twin.studies", "dual_rasp_collection": "twin.collection_studies"}
 _RUNS: dict[str, dict] = {}
+ROOT = Path(__file__).resolve().parents[2]
+CACHE_DIR = ROOT / "cache" / "gap"
+"""Figures of finished runs, one JSON file per (scenario, seed, source) key."""
 
 
 def study_kind(raw: dict) -> str | None:
@@ -157,10 +164,15 @@ def _module(kind: str):
 
 
 def run_figures(raw: dict, seed: int) -> dict[str, float]:
-    """Flat figures of one run of the study `raw` with bed seed `seed` (memoised): the study
-    module's ``regression_figures``, the grains per region at the end and the grain mass."""
+    """Flat figures of one run of the study `raw` with bed seed `seed`: the study module's
+    ``regression_figures``, the grains per region at the end and the grain mass. Memoised, and
+    cached in :data:`CACHE_DIR` under a key of the scenario, the seed and :func:`source_hash`
+    (a changed solver, driver or model runs again)."""
     kind = study_kind(raw)
-    key = json.dumps([raw, seed], sort_keys=True, default=str)
+    file = cache_file(raw, seed)
+    key = file.stem
+    if key not in _RUNS and file.is_file():
+        _RUNS[key] = json.loads(file.read_text())
     if key in _RUNS:
         return _RUNS[key]
     module = _module(kind)
@@ -179,7 +191,26 @@ def run_figures(raw: dict, seed: int) -> dict[str, float]:
         figures["mobilised_particles"] = float(end["mobilised"])
     figures["grain_mass_g"] = grain_mass_g(raw)
     _RUNS[key] = figures
+    CACHE_DIR.mkdir(parents=True, exist_ok=True)
+    file.write_text(json.dumps(figures))
     return figures
+
+
+def cache_file(raw: dict, seed: int) -> Path:
+    """The cache file of the run of `raw` with bed seed `seed` (:func:`run_figures`)."""
+    text = json.dumps([raw, int(seed), source_hash()], sort_keys=True, default=str)
+    return CACHE_DIR / f"{hashlib.sha256(text.encode()).hexdigest()}.json"
+
+
+@functools.lru_cache(maxsize=1)
+def source_hash() -> str:
+    """sha256 of what a coupled run depends on besides its scenario: the solver and the driver
+    (``dem/*.py``, ``twin/*.py``) and the models (``models/``), in name order."""
+    digest = hashlib.sha256()
+    files = [*ROOT.glob("dem/*.py"), *ROOT.glob("twin/*.py"), *ROOT.glob("models/**/*")]
+    for path in sorted(f for f in files if f.is_file()):
+        digest.update(str(path.relative_to(ROOT)).encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
 
 
 def baseline_figures(raw: dict, scenario_file: str) -> list[dict] | None:
