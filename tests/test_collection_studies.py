@@ -1,8 +1,9 @@
-"""Dual-Rasp collection studies (§4.3.2): generated library, sizes, cup cavity, ray casting,
-and the ci-size trends (accounting, grid cup vs plain cup at 1 % g, Earth vs Enceladus).
+"""Dual-Rasp collection studies (§4.3.2): generated library, sizes, cup cavity, ray casting, the
+free-flow shell crossings and guide shares, and the ci-size trends (accounting, grid cup vs plain
+cup at 1 % g, the plain cup at 1 g, Earth vs Enceladus).
 
-The trend tests run the three ``CI_STUDIES`` (seed 0, two at a time; about 2-3 minutes on 2
-idle cores, 20 minutes on the loaded shared machine), the same runs ``twin regress`` makes.
+The trend tests run the three ``CI_STUDIES`` (seed 0, two at a time; about 4.5 CPU-minutes, the
+1 g run 2.5 of them), the same runs ``twin regress`` makes.
 """
 
 import math
@@ -104,7 +105,7 @@ def test_every_particle_accounted(ci_runs):
         assert acc["classified_once"] == acc["total"] == r["n_particles"], name
         assert acc["out_of_domain"] <= acc["lost"], name
         assert acc["mobilised"] > 50, name  # the cutters threw grains
-        assert r["entered_particles"] >= acc["collected"] > 0, name
+        assert r["entered_particles"] >= max(acc["collected"], 1), name  # some reached the cup
 
 
 def test_grid_cup_retains_more_than_the_plain_cup_at_enceladus_gravity(ci_runs):
@@ -116,12 +117,30 @@ def test_grid_cup_retains_more_than_the_plain_cup_at_enceladus_gravity(ci_runs):
     assert grid > plain
 
 
+def test_at_earth_gravity_the_plain_cup_keeps_few_of_the_grains_that_enter(ci_runs):
+    # Measured (docs/dual_rasp_studies.md): at 10000 RPM the grains enter the plain cup at
+    # 6-9 m/s and rebound from its floor at e = 0.64 times their normal speed, 3-5 m/s, far above
+    # the sqrt(2 g h) = 0.85 m/s that lifts a grain out of the 37 mm deep cup at 1 g: each leaves
+    # within 20 ms. Once the flow has landed (the 1 g ci run ends 0.18 s after the stop; seed 0:
+    # 11 of 114 thrown grains still in flight) the cup holds 0 of 5, 2 of 19, 0 of 13 entered
+    # grains (bed seeds 0, 1, 2), a smaller share than at 1 % g (22 %, 14 %, 23 % of 27-36) in
+    # each seed. Asserted on seed 0: the flow has landed, grains reached the cup (else the rest
+    # says nothing), at most 2 stay (the regression floor of 2 grains) and the share kept is
+    # below that of the 1 % g run.
+    run = ci_runs["dual_rasp_collection_1g"]
+    acc = run["accounting"]
+    assert acc["in_flight"] <= 0.15 * acc["mobilised"]
+    assert run["entered_particles"] >= 3
+    assert acc["collected"] <= 2
+    assert run["retained_pct"] < ci_runs["dual_rasp_retention_none"]["retained_pct"]
+
+
 @pytest.mark.xfail(strict=True, reason=(
-    "not resolved at ci size: seed 0 collects 1 of 114 mobilised grains at 1 g (0.88 %) against "
-    "6 of 722 at 1 % g (0.83 %), less than one grain apart (on an older bed cache: 1 of 231, "
-    "0.43 %); the 10000 RPM flow reaches the cup at 5-10 m/s and bounces out, most "
-    "guide-deflected grains land on the terrain in front of the cup: docs/dual_rasp_studies.md. "
-    "strict: a pass means the docs must be updated"))
+    "the dissertation's trend (figures 4.42, 4.46) does not hold at ci size: once the 1 g flow "
+    "has landed the plain cup holds 0 of 114 thrown grains at seed 0 (5 entered at 6-9 m/s and "
+    "bounced out; seeds 1, 2: 2 of 232, 0 of 187), while the 1 % g run ends with its flow in "
+    "suspension and 6 of 722 grains in transit through the cup (0.83 %; seeds 1, 2: 0.66 %, "
+    "0.96 %): docs/dual_rasp_studies.md. strict: a pass means the docs must be updated"))
 def test_earth_collection_exceeds_enceladus_collection_without_retention_features(ci_runs):
     # §4.3.2: at 1 g the grains settle in the cup; at 1 % g they bounce out of the plain cup.
     # The trend counts only if it is resolved: Earth above Enceladus by more than one grain of
