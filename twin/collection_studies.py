@@ -31,9 +31,10 @@ Measured per grain (:class:`CupTracker`, every :data:`TRACK_EVERY` MuJoCo steps)
   4.36 relates the collected mass to the material the cutters remove; twin.twin_run's
   "moved a diameter" would also count the grains slumping at the free edges of the small bed);
 * *entered*: inside the cavity at any tracked instant; *retention* = collected-and-entered /
-  entered %. The cutters stop (``spin_s``) well before the end (``duration_s``), so every grain
-  has had time to bounce out again: retention is what stays after the flow has ended, without an
-  added disturbance;
+  entered %. The cutters stop (``spin_s``) before the end (``duration_s``): at 1 g the flow has
+  landed by then, so retention is what stays, without an added disturbance; at 1 % g the flow
+  lasts seconds and the ci and study ends are snapshots of a flow partly in suspension (grains
+  in the cup then may be in transit: docs/dual_rasp_studies.md);
 * accounting at the end: every grain is exactly one of collected, in flight (mobilised, no
   contact, not in the cup), lost (left the domain, or mobilised and resting outside the cup) or
   in bed (never mobilised; a loose 1 % g bed has contact-free grains too);
