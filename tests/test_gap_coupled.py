@@ -120,9 +120,12 @@ def test_changed_conditions_run_the_study_over_seeds(tmp_path):
     grain_g = runs[0]["grain_mass_g"]
     assert grain_g == pytest.approx(1e3 * 3000.0 * 4 / 3 * math.pi * 0.0006**3, rel=1e-12)
     counts = np.array([r["region_bed_particles"] for r in runs])
+    total = np.mean([r["total_particles"] for r in runs])
     assert bed == pytest.approx(counts.mean() * grain_g, rel=1e-12)
-    assert bed_sigma == pytest.approx(max(counts.std(ddof=1) * math.sqrt(4 / 3), 1.0) * grain_g,
-                                      rel=1e-12)
+    # the bed's grains of all grains: binomial floor sqrt(c (1 - c / N)), at least one grain
+    floor = max(math.sqrt(counts.mean() * (1 - counts.mean() / total)), 1.0)
+    assert bed_sigma == pytest.approx(max(counts.std(ddof=1) * math.sqrt(4 / 3), floor)
+                                      * grain_g, rel=1e-12)
     # nothing reached the cup: the twin's sigma is the one-grain floor, not zero
     assert cup == 0.0 and cup_sigma == pytest.approx(grain_g, rel=1e-12)
     # different beds: the seeds are not one run repeated

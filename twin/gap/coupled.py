@@ -22,11 +22,11 @@ Shares are fractions (0-1), masses grams (grain count times the bed grain's mass
 Seed-to-seed scatter: the study is run with bed seeds 0 .. :data:`SEEDS` - 1 (the seed varies
 the bed, as in ``twin regress``); the twin's value is their mean and its sigma
 ``s sqrt(1 + 1/n)`` (one more realisation: the record is one test, one bed) with s the standard
-deviation over the seeds. Three seeds estimate s only to about 50 %, so it has a floor: for a
-share p of the N grains of the sample (or of the mobilised grains) the binomial
-``sqrt(p (1 - p) / N)`` (each grain is lost or kept: the measured seed scatter of the ci chains
-is of this size) and at least one grain, 1 / N (three seeds that lose no grain in a phase do
-not show a zero scatter); for a mass one grain's mass. Where the record's
+deviation over the seeds. Three seeds estimate s only to about 50 %, so it has a floor: a
+figure counting c of a pool of N grains (the sample, the mobilised grains, all grains) has at
+least the binomial scatter ``sqrt(c (1 - c / N))`` grains (each grain is in or out: the
+measured seed scatter of the ci chains is of this size), and every figure at least one grain
+(three seeds that lose no grain in a phase do not show a zero scatter). Where the record's
 conditions leave the scenario equal to a ci study of the regress baseline
 (``regress/baseline.json``), the baseline's per-seed figures are used and nothing is run;
 otherwise finished runs are cached (:func:`run_figures`).
@@ -56,66 +56,75 @@ SEEDS = 3
 class Figure:
     """One observable of a study: its unit, its dimension and labels, and how it is read.
 
-    ``read(figures, label)`` returns (value, scale) from the flat figures of one run
-    (:func:`run_figures`): for a share of N grains, scale = N, and the twin's sigma is at least
-    the binomial ``sqrt(p (1 - p) / N)`` (each grain lost or kept) and one grain, 1 / N; for a
-    mass or a share of a fixed capacity, scale = one grain's worth, the floor.
-    ``needs(label)`` lists the flat keys it reads.
+    ``read(figures, label)`` returns (count, pool, scale) from the flat figures of one run
+    (:func:`run_figures`): the observable is ``count * scale`` (a share: scale = 1 / pool; a
+    mass: the grain's mass), and `count` grains of a `pool` of N (0: no pool) are each in or
+    out, so the twin's sigma is at least the binomial ``sqrt(c (1 - c / N))`` grains and at
+    least one grain. ``needs(label)`` lists the flat keys it reads.
     """
 
     unit: str
     dimension: str                    # "" (scalar) | "phase" | "region"
     labels: tuple[str, ...]
-    binomial: bool
     needs: Callable[[str], tuple[str, ...]]
-    read: Callable[[dict, str], tuple[float, float]]
+    read: Callable[[dict, str], tuple[float, float, float]]
 
-    def floor(self, value: float, scale: float) -> float:
-        """Least one-sigma scatter of the figure at mean `value` and mean `scale`."""
-        if not self.binomial:
-            return scale
-        n = max(scale, 1.0)
-        return max(math.sqrt(max(value * (1.0 - value), 0.0) / n), 1.0 / n)
+    def floor(self, count: float, pool: float, scale: float) -> float:
+        """Least one-sigma scatter of the figure at mean `count`, `pool` and `scale`."""
+        binomial = math.sqrt(max(count * (1.0 - count / pool), 0.0)) if pool > 0 else 0.0
+        return max(binomial, 1.0) * scale
 
 
 def _share(key: str, of: str, dimension: str = "", labels: tuple = ()) -> Figure:
-    """A percentage figure `key` of a grain count `of`, as a fraction."""
-    return Figure("-", dimension, labels, True, lambda label: (key.format(label), of),
-                  lambda f, label: (f[key.format(label)] / 100.0, f[of]))
+    """A percentage figure `key` of the grain count `of`, as a fraction."""
+    def read(f: dict, label: str) -> tuple[float, float, float]:
+        n = max(f[of], 1.0)
+        return f[key.format(label)] / 100.0 * n, n, 1.0 / n
+    return Figure("-", dimension, labels, lambda label: (key.format(label), of), read)
 
 
-def _mass(key: str, dimension: str = "", labels: tuple = ()) -> Figure:
-    """A grain count `key` as grams."""
-    return Figure("g", dimension, labels, False,
-                  lambda label: (key.format(label), "grain_mass_g"),
-                  lambda f, label: (f[key.format(label)] * f["grain_mass_g"], f["grain_mass_g"]))
+def _mass(key: str, pool: dict | str | None, dimension: str = "", labels: tuple = ()) -> Figure:
+    """A grain count `key` as grams, of the grain count `pool` (per label if a mapping)."""
+    def of(label: str) -> str | None:
+        return pool.get(label) if isinstance(pool, dict) else pool
+
+    def read(f: dict, label: str) -> tuple[float, float, float]:
+        return f[key.format(label)], f[of(label)] if of(label) else 0.0, f["grain_mass_g"]
+    return Figure("g", dimension, labels, lambda label: tuple(
+        k for k in (key.format(label), of(label), "grain_mass_g") if k), read)
 
 
-def _capacity_share(f: dict, label: str) -> tuple[float, float]:
-    # collection_pct = sample / capacity: one grain is collection_pct / sample
+def _capacity_share(f: dict, label: str) -> tuple[float, float, float]:
+    # collection_pct = sample / capacity: no pool, one grain is collection_pct / sample
     pct, n = f["collection_pct"], max(f["sample_particles"], 1.0)
-    return pct / 100.0, (pct / 100.0) / n
+    return n, 0.0, pct / 100.0 / n
 
 
+SCOOP_REGIONS = ("scoop", "chamber", "spilled", "bed")
+CUP_REGIONS = ("cup", "spilled", "bed")
 STUDIES = {
     "scoop_chain": {
-        "collection_efficiency": Figure("-", "", (), False, lambda label: (
+        "collection_efficiency": Figure("-", "", (), lambda label: (
             "collection_pct", "sample_particles"), _capacity_share),
-        "collected_mass_g": _mass("sample_particles"),
+        "collected_mass_g": _mass("sample_particles", None),
         "total_loss": _share("total_loss_pct", "sample_particles"),
         "delivered_fraction": _share("delivered_pct", "sample_particles"),
         "retained_fraction": _share("retained_pct", "sample_particles"),
         "loss_by_phase": _share("loss_{}_pct", "sample_particles", "phase",
                                 ("ascend", "move_to_lander", "deposit")),
-        "mass_in_region_g": _mass("region_{}_particles", "region",
-                                  ("scoop", "chamber", "spilled", "bed")),
+        # the sample ends in the scoop, the chamber or the spill; the rest of the grains in bed
+        "mass_in_region_g": _mass("region_{}_particles", {
+            **dict.fromkeys(SCOOP_REGIONS[:3], "sample_particles"), "bed": "total_particles"},
+            "region", SCOOP_REGIONS),
     },
     "dual_rasp_collection": {
         "collection_efficiency": _share("collection_pct", "mobilised_particles"),
-        "collected_mass_g": _mass("region_cup_particles"),
+        "collected_mass_g": _mass("region_cup_particles", "mobilised_particles"),
         "retention": _share("retained_pct", "sample_particles"),
         "entered_fraction": _share("entered_pct", "mobilised_particles"),
-        "mass_in_region_g": _mass("region_{}_particles", "region", ("cup", "spilled", "bed")),
+        "mass_in_region_g": _mass("region_{}_particles", {
+            "cup": "mobilised_particles", "spilled": "mobilised_particles",
+            "bed": "total_particles"}, "region", CUP_REGIONS),
     },
 }
 """Observables of each coupled study kind, by name (module docstring)."""
@@ -189,6 +198,7 @@ def run_figures(raw: dict, seed: int) -> dict[str, float]:
                     for region, cls in _REGION_CLASSES[kind].items()})
     if kind == "dual_rasp_collection":
         figures["mobilised_particles"] = float(end["mobilised"])
+    figures["total_particles"] = float(end["total"])
     figures["grain_mass_g"] = grain_mass_g(raw)
     _RUNS[key] = figures
     CACHE_DIR.mkdir(parents=True, exist_ok=True)
@@ -204,10 +214,11 @@ def cache_file(raw: dict, seed: int) -> Path:
 
 @functools.lru_cache(maxsize=1)
 def source_hash() -> str:
-    """sha256 of what a coupled run depends on besides its scenario: the solver and the driver
-    (``dem/*.py``, ``twin/*.py``) and the models (``models/``), in name order."""
+    """sha256 of what a coupled run's figures depend on besides its scenario: the solver, the
+    driver with this module (``dem/*.py``, ``twin/**/*.py``) and the models (``models/``), in
+    name order."""
     digest = hashlib.sha256()
-    files = [*ROOT.glob("dem/*.py"), *ROOT.glob("twin/*.py"), *ROOT.glob("models/**/*")]
+    files = [*ROOT.glob("dem/*.py"), *ROOT.glob("twin/**/*.py"), *ROOT.glob("models/**/*")]
     for path in sorted(f for f in files if f.is_file()):
         digest.update(str(path.relative_to(ROOT)).encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()
@@ -269,12 +280,11 @@ def predict(raw: dict, scenario_file: str, observables) -> list[tuple[float, flo
     out = []
     for obs in observables:
         fig = figures[obs.name]
-        read = np.array([fig.read(r, _label(obs)) for r in runs])  # [n, (value, scale)]
-        values = read[:, 0]
-        mean = float(values.mean())
+        read = np.array([fig.read(r, _label(obs)) for r in runs])  # [n, (count, pool, scale)]
+        values = read[:, 0] * read[:, 2]
         s = float(values.std(ddof=1)) if len(values) > 1 else 0.0
-        out.append((mean, max(s * math.sqrt(1.0 + 1.0 / len(values)),
-                              fig.floor(mean, float(read[:, 1].mean())))))
+        out.append((float(values.mean()), max(s * math.sqrt(1.0 + 1.0 / len(values)),
+                                              fig.floor(*read.mean(axis=0)))))
     return out
 
 
