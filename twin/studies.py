@@ -68,8 +68,11 @@ m/s², and its figures are those of 1 % (deposit line 30 mm at 10 % of the 1 g f
 the twin keeps 0.113 / 9.81 = 1.15 % (26.4 mm at 10.7 %): IBARM cannot realise the 1 % deposit
 line at the deposit pose of this chain (measured, MuJoCo only, ci: the arm is 0.9 m long and
 nearly straight, its smallest Jacobian singular value falls from 0.12 to 0.0004 m/rad as the
-line's x component reaches 28 mm, and the elbow whips round at 21.6 s; the 1.15 % line stays
-clear, ≥ 0.05 m/rad). A faithful 1 % chain needs a working pose with more reach margin."""
+line's x component reaches 28 mm, and the elbow whips round at 21.6 s). The 1.15 % line is at
+the edge too: it stays clear (≥ 0.055 m/rad) only at ci size, whose 35 Hz servos lag it; the
+study size's 70 Hz servos follow it into the same singularity at 21.56 s (measured, MuJoCo only
+and coupled). A move to lander 20° from −x instead of 45° keeps the 1 % line clear at ci and
+study size (≥ 0.070 m/rad, measured) but needs the chamber and channel moved."""
 
 SCOOP_REFERENCE = {
     "1g": "§4.4.2 case study 1 (tables 4.37-4.41): total loss < 5 %",
