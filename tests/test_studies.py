@@ -1,5 +1,6 @@
-"""Scoop sample chain (§4.4): the disturbances of the three library chains, and the chain figures
-of a recorded run directory (:func:`twin.studies.run_dir_figures`) on a synthetic run."""
+"""Scoop sample chain (§4.4): the disturbances of the three library chains, the 0.01 g chain's
+path on IBARM's kinematics per size, and the chain figures of a recorded run directory
+(:func:`twin.studies.run_dir_figures`) on a synthetic run."""
 
 import json
 import math
@@ -97,3 +98,29 @@ def test_run_dir_figures_follow_the_recorded_scoop(tmp_path):
     assert figures["retained_pct"] == pytest.approx(100 / 3, abs=1e-4)
     end = figures["accounting"]["end"]
     assert (end["in_scoop"], end["delivered"], end["lost"], end["in_bed"]) == (1, 1, 1, 1)
+
+
+@pytest.mark.parametrize("size", [
+    "ci",
+    pytest.param("study", marks=pytest.mark.xfail(strict=True, reason=(
+        "measured: at study size (70 Hz servos) the 0.01 g deposit line drives IBARM into its "
+        "elbow singularity at 21.56 s (smallest Jacobian singular value 0.0006 m/rad, the elbow "
+        "whips round); docs/studies.md, 'The disturbances against §4.4.1-4.4.2'"))),
+])
+def test_enceladus_chain_stays_on_its_path(size):
+    # MuJoCo only, the whole 0.01 g chain (the largest disturbance lines): the scoop site stays
+    # in the chain's workspace, x 0.75-0.95 m, z -0.01-0.12 m (planned path plus the 26 mm
+    # deposit line: x 0.78-0.92, z 0.00-0.08). A servo that loses the arm throws it metres off.
+    raw = studies.scoop_chain_scenario("0p01g", size)
+    raw["twin"]["gravity_mps2"] = raw["dem"]["gravity_mps2"]
+    run = TwinRun(load(TwinConfig, raw["twin"], "twin"), None)
+    site = run.model.site("scoop_site").id
+    low, high = np.full(3, np.inf), np.full(3, -np.inf)
+
+    def hook(time_s, steps, n):
+        np.minimum(low, run.data.site_xpos[site], out=low)
+        np.maximum(high, run.data.site_xpos[site], out=high)
+
+    run.run(None, hook)
+    assert run.data.time >= studies.CHAIN_END_S - 1e-9
+    assert low[0] >= 0.75 and high[0] <= 0.95 and low[2] >= -0.01 and high[2] <= 0.12, (low, high)
