@@ -114,6 +114,8 @@ def test_changed_conditions_run_the_study_over_seeds(tmp_path):
         "conditions:\n  twin.duration_s: 0.02\n")
     record = load_record(folder)
     raw = Twin().raw(record, [])
+    for seed in range(coupled.SEEDS):  # run them: a cached figure would skip run_figures' work
+        coupled.cache_file(raw, seed).unlink(missing_ok=True)
     (cup, cup_sigma), (bed, bed_sigma) = coupled.predict(raw, record.scenario_path.name,
                                                          record.observables)
     runs = [coupled.run_figures(raw, seed) for seed in range(coupled.SEEDS)]  # memoised
