@@ -9,8 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dem.errors import BlowUpError, InputError
 from twin import regress
-from twin.gap import coupled
+from twin.cli import EXIT_USER_ERROR, main
+from twin.gap import coupled, report
 from twin.gap.diagnose import Twin, _coarse_fit, diagnose
 from twin.gap.records import RecordError, load_record
 
@@ -142,10 +144,11 @@ def test_coarse_fit_recovers_a_quadratic_minimum_and_its_curvature():
     # D quadratic in unit space: the model is exact, so vertex and Hessian to round-off
     hess = np.array([[300.0, 40.0], [40.0, 90.0]])
     centre = np.array([0.37, 0.62])
-    u, h = _coarse_fit(lambda x: 5.0 + (x - centre) @ hess @ (x - centre), 2)
+    u, h, note = _coarse_fit(lambda x: 5.0 + (x - centre) @ hess @ (x - centre), 2)
     np.testing.assert_allclose(u, centre, atol=1e-9)
     np.testing.assert_allclose(h, 2 * hess, rtol=1e-9)
-    u, h = _coarse_fit(lambda x: 2.0 + 800.0 * (x[0] - 0.81) ** 2, 1)
+    assert note is None
+    u, h, note = _coarse_fit(lambda x: 2.0 + 800.0 * (x[0] - 0.81) ** 2, 1)
     np.testing.assert_allclose(u, [0.81], atol=1e-9)
     np.testing.assert_allclose(h, [[1600.0]], rtol=1e-9)
 
@@ -174,3 +177,137 @@ def test_nominal_record_gives_no_significant_gap():
     result = diagnose([record])
     assert result["verdict"] == "no significant gap"
     assert result["effects"] == []  # nothing fitted: the effects are not even tried
+
+
+def _quadratic_failing(centre, hess, failing):
+    """D quadratic in unit space, +inf (a failed twin run) where `failing(u)`."""
+    def f(u):
+        return math.inf if failing(u) else 5.0 + (u - centre) @ hess @ (u - centre)
+    return f
+
+
+def test_coarse_fit_ignores_failed_points():
+    hess = np.array([[300.0, 40.0], [40.0, 90.0]])
+    centre = np.array([0.37, 0.62])
+    # one corner of the 3 x 3 grid fails (the soft, low-frequency arm): the 8 finite points
+    # still hold an exact quadratic, so the vertex and Hessian to round-off
+    u, h, note = _coarse_fit(_quadratic_failing(centre, hess, lambda x: x[0] == 0 and x[1] == 1),
+                             2)
+    np.testing.assert_allclose(u, centre, atol=1e-9)
+    np.testing.assert_allclose(h, 2 * hess, rtol=1e-9)
+    assert "8 finite of 9" in note
+    # 1-D, the best grid point's right neighbour fails: the parabola through the best point
+    # and its nearest finite grid points (1.0, 0.5, 0.25 of the 5-point grid) is still exact
+    u, h, note = _coarse_fit(lambda x: math.inf if x[0] == 0.75 else
+                             2.0 + 800.0 * (x[0] - 0.81) ** 2, 1)
+    np.testing.assert_allclose(u, [0.81], atol=1e-9)
+    np.testing.assert_allclose(h, [[1600.0]], rtol=1e-9)
+    # 4 of 9 finite, fewer than the 6 coefficients: the best finite grid point, no Hessian
+    u, h, note = _coarse_fit(_quadratic_failing(centre, hess, lambda x: x[1] > 0 and
+                                                not (x[0] == 0.5 and x[1] == 0.5)), 2)
+    np.testing.assert_array_equal(u, [0.5, 0.5])
+    assert h is None and "best finite grid point" in note
+    u, h, note = _coarse_fit(lambda x: math.inf, 2)
+    assert u is None and h is None and "all 9 grid points" in note
+
+
+def _disturbance(raw):
+    d = raw["twin"]["effects"]["disturbances"]
+    return d["natural_frequency_hz"], d["stiffness_scaling_exponent"]
+
+
+def _fake_runs(monkeypatch, fails):
+    """Replace the study runs by canned figures of the soft-arm record's observables: the
+    deposit loss grows as the arm softens at 0.1 g (stiffness ratio (f_n / 3.5)^2 0.1^n), the
+    run blows up where `fails(f_n, n, seed)`; returns the (f_n, n, seed) of every call."""
+    calls = []
+
+    def run_figures(raw, seed):
+        f_n, n = _disturbance(raw)
+        calls.append((f_n, n, seed))
+        if fails(f_n, n, seed):
+            raise BlowUpError(150346, 18.7933, 873, "overlap of 0.821 of the smaller radius")
+        ratio = (f_n / 3.5) ** 2 * 0.1**n
+        loss = min(100.0, 2.75 / ratio) + 4.0 * (seed - 1)  # 87 % at the true (3.5 Hz, 1.5)
+        return {"collection_pct": 36.0 + seed, "sample_particles": 23.0 + seed,
+                "loss_ascend_pct": 0.0, "loss_move_to_lander_pct": 0.0,
+                "loss_deposit_pct": max(loss, 0.0), "grain_mass_g": 0.0217}
+
+    monkeypatch.setattr(coupled, "run_figures", run_figures)
+    return calls
+
+
+def test_failed_twin_runs_are_reported_and_the_fit_goes_on(monkeypatch, tmp_path):
+    # the lead's crash (issue 7): the 2 Hz, n = 1.5 corner of the arm_compliance grid blows up
+    # at bed seed 1; the fit must record it and use the other 8 grid points
+    calls = _fake_runs(monkeypatch, lambda f_n, n, seed: f_n < 2.5 and n > 1.25 and seed == 1)
+    record = load_record(EXAMPLES / "scoop_0p1g_soft_arm")
+    result = diagnose([record], effect_names=["arm_compliance"])
+    (fit,) = result["effects"]
+    (point,) = fit["failed_points"]
+    assert point["parameters"] == {"natural_frequency_hz": 2.0,
+                                   "stiffness_scaling_exponent": 1.5}
+    assert (point["record"], point["scenario"], point["seed"]) == (
+        "scoop_0p1g_soft_arm", "scoop_sample_chain_0p1g.yaml", 1)
+    assert "blew up at step 150346" in point["error"]
+    assert "8 finite of 9" in fit["note"]
+    # seed 2 of the failed point is not run: the point has already failed
+    assert (2.0, 1.5, 2) not in calls
+    assert math.isfinite(fit["deviance"]) and fit["deviance"] < result["nominal"]["deviance"]
+    md = report.write(result, tmp_path / "out").read_text()
+    assert "Failed twin evaluations" in md
+    assert "| arm_compliance | natural_frequency_hz = 2, stiffness_scaling_exponent = 1.5 |" in md
+    assert json.loads((tmp_path / "out" / "diagnosis.json").read_text())["effects"][0][
+        "failed_points"] == [point]
+
+
+def test_an_effect_the_twin_cannot_run_is_never_accepted(monkeypatch, tmp_path):
+    _fake_runs(monkeypatch, lambda f_n, n, seed: True)
+    record = load_record(EXAMPLES / "scoop_0p1g_soft_arm")
+    result = diagnose([record], effect_names=["arm_compliance"])
+    assert result["verdict"] == "unexplained" and result["effects"] == []
+    (e,) = result["unevaluated_effects"]
+    assert e["effect"] == "arm_compliance" and "could not be evaluated" in e["reason"]
+    assert len(e["failed_points"]) == 9  # every grid point tried once, at its first seed
+    assert {p["seed"] for p in e["failed_points"]} == {0}
+    md = report.write(result, tmp_path / "out").read_text()
+    assert "arm_compliance: could not be evaluated" in md
+
+
+def test_a_nominal_twin_that_blows_up_is_a_scenario_error(monkeypatch, tmp_path, capsys):
+    # conditions away from the ci study: the nominal twin is run, and it blows up
+    _fake_runs(monkeypatch, lambda f_n, n, seed: True)
+    folder = _record(tmp_path, "scoop_sample_chain_0p1g",
+                     "  collected_mass_g: {value: 0.5, sigma: 0.01}\n",
+                     "conditions:\n  twin.duration_s: 20.0\n")
+    with pytest.raises(InputError) as err:
+        diagnose([load_record(folder)], effect_names=["arm_compliance"])
+    assert err.value.path.endswith("record.yaml")
+    assert "scoop_sample_chain_0p1g.yaml" in err.value.message
+    assert "bed seed 0" in err.value.message and "blew up" in err.value.message
+    # on the command line: a message and the user-error status, no traceback
+    code = main(["gap", "diagnose", str(folder), "--effects", "--out", str(tmp_path / "o")])
+    assert code == EXIT_USER_ERROR
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_a_run_that_blew_up_is_not_run_again(monkeypatch):
+    # run_figures itself: the BlowUpError of the study becomes RunFailed (scenario, seed), and
+    # the same scenario and seed is not run again in the session (nor cached on disk)
+    count = []
+
+    class Study:
+        @staticmethod
+        def run_scoop_chain(raw, seed):
+            count.append(seed)
+            raise BlowUpError(10, 0.5, 3, "NaN in position")
+
+    monkeypatch.setattr(coupled, "_module", lambda kind: Study)
+    record = load_record(EXAMPLES / "scoop_0p1g_soft_arm")
+    raw = Twin().raw(record, ["twin.effects.disturbances.natural_frequency_hz=2.123"])
+    for _ in range(2):
+        with pytest.raises(coupled.RunFailed) as err:
+            coupled.predict(raw, "scoop_sample_chain_0p1g.yaml", record.observables)
+        assert (err.value.scenario, err.value.seed) == ("scoop_sample_chain_0p1g.yaml", 0)
+    assert count == [0]
+    assert not coupled.cache_file(raw, 0).is_file()

@@ -30,6 +30,12 @@ measured seed scatter of the ci chains is of this size), and every figure at lea
 conditions leave the scenario equal to a ci study of the regress baseline
 (``regress/baseline.json``), the baseline's per-seed figures are used and nothing is run;
 otherwise finished runs are cached (:func:`run_figures`).
+
+A run that blows up (``dem.errors.BlowUpError``, e.g. a scoop pinching grains when an effect
+drives the arm into its elbow singularity: docs/studies.md) is not a figure: :func:`predict`
+raises :class:`RunFailed` naming the scenario and the seed, and the diagnosis records the
+parameter point as failed (twin.gap.diagnose). Failures are remembered for the session only
+(not cached on disk: a fixed solver runs them again).
 """
 
 from __future__ import annotations
@@ -45,7 +51,7 @@ from typing import Callable
 
 import numpy as np
 
-from dem.errors import InputError
+from dem.errors import BlowUpError, InputError
 from dem.schema import apply_override
 
 SEEDS = 3
@@ -137,9 +143,23 @@ _REGION_CLASSES = {
 }
 _MODULES = {"scoop_chain": "twin.studies", "dual_rasp_collection": "twin.collection_studies"}
 _RUNS: dict[str, dict] = {}
+_FAILURES: dict[str, BlowUpError] = {}
 ROOT = Path(__file__).resolve().parents[2]
 CACHE_DIR = ROOT / "cache" / "gap"
 """Figures of finished runs, one JSON file per (scenario, seed, source) key."""
+
+
+class RunFailed(RuntimeError):
+    """A run of a coupled study blew up: the twin cannot be evaluated at these conditions."""
+
+    def __init__(self, scenario: str, seed: int, message: str):
+        self.scenario = scenario
+        self.seed = seed
+        self.message = message
+        super().__init__(f"{scenario}, bed seed {seed}: {message}")
+
+    def __reduce__(self):
+        return (RunFailed, (self.scenario, self.seed, self.message))
 
 
 def study_kind(raw: dict) -> str | None:
@@ -184,15 +204,21 @@ def run_figures(raw: dict, seed: int) -> dict[str, float]:
         _RUNS[key] = json.loads(file.read_text())
     if key in _RUNS:
         return _RUNS[key]
+    if key in _FAILURES:
+        raise _FAILURES[key]
     module = _module(kind)
-    if kind == "scoop_chain":
-        seeded = copy.deepcopy(raw)
-        apply_override(seeded, f"dem.particles.bed.seed={int(seed)}")  # as run_ci_study does
-        results = module.run_scoop_chain(seeded, seed)
-        end = results["accounting"]["end"]
-    else:
-        results = module.run_case(raw, seed)
-        end = results["accounting"]
+    try:
+        if kind == "scoop_chain":
+            seeded = copy.deepcopy(raw)
+            apply_override(seeded, f"dem.particles.bed.seed={int(seed)}")  # as run_ci_study
+            results = module.run_scoop_chain(seeded, seed)
+            end = results["accounting"]["end"]
+        else:
+            results = module.run_case(raw, seed)
+            end = results["accounting"]
+    except BlowUpError as exc:
+        _FAILURES[key] = exc
+        raise
     figures = {k: float(v) for k, v in module.regression_figures(results).items()}
     figures.update({f"region_{region}_particles": float(end[cls])
                     for region, cls in _REGION_CLASSES[kind].items()})
@@ -265,6 +291,9 @@ def predict(raw: dict, scenario_file: str, observables) -> list[tuple[float, flo
         raw: the record's scenario with its conditions (and any effect) applied.
         scenario_file: the scenario's file name (to find its regress baseline).
         observables: ``twin.gap.records.Observable`` with probe = the study kind.
+
+    Raises:
+        RunFailed: a run of the study blew up (its seed and message).
     """
     kind = study_kind(raw)
     if kind is None:
@@ -276,7 +305,12 @@ def predict(raw: dict, scenario_file: str, observables) -> list[tuple[float, flo
                                     for o in observables):
         runs = None
     if runs is None:
-        runs = [run_figures(raw, seed) for seed in range(SEEDS)]
+        runs = []
+        for seed in range(SEEDS):
+            try:
+                runs.append(run_figures(raw, seed))
+            except BlowUpError as exc:
+                raise RunFailed(scenario_file, seed, str(exc)) from None
     out = []
     for obs in observables:
         fig = figures[obs.name]

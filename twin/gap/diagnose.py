@@ -17,8 +17,13 @@ far the gap shrinks on held-out records.
    curvature of D (``σ² = 2 (∂²D)⁻¹``, D = -2 ln L). Where the records hold whole coupled
    study runs the effect acts on (twin.gap.coupled: each evaluation reruns the study over its
    seeds), the fit is coarse: :data:`COARSE_GRID` points (3 × 3 for two parameters) and one
-   evaluation at the vertex of a quadratic model, whose curvature gives σ. With no candidate
-   effect given, the diagnosis stops after 1.
+   evaluation at the vertex of a quadratic model, whose curvature gives σ. A parameter point
+   where a study run blows up (twin.gap.coupled.RunFailed) is a failed point, deviance +inf,
+   listed with its seed and message; the quadratic is fitted to the finite points only (with
+   too few, the best finite grid point is taken, without σ, and the fit says so), and an effect
+   with no finite point is reported as could not be evaluated, never accepted. The nominal
+   twin failing on a record is an error of the record's scenario (InputError naming scenario and
+   seed). With no candidate effect given, the diagnosis stops after 1.
 3. How far it shrinks: the deviance excess (above its noise-only mean) before and after the
    chosen effect, on held-out records not used in the fit: ``reduction = (E_before - E_after) /
    E_before`` with the excess ``E = max(D - D_null, 0)`` (1: down to the noise level), total and
@@ -34,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize, stats
 
+from dem.errors import InputError
 from dem.schema import apply_override, load_yaml_file
 from twin.gap import coupled, probes
 from twin.gap.effect_library import LIBRARY, Effect, combined
@@ -158,9 +164,33 @@ def significant(terms: list[Term]) -> bool:
     return bool(max(t.z for t in terms) > z_crit or total_p_value(terms) < 0.5 * ALPHA)
 
 
+class EffectNotEvaluated(RuntimeError):
+    """No parameter point of an effect could be evaluated (every twin run blew up)."""
+
+    def __init__(self, effect: Effect, failed: list[dict]):
+        self.effect = effect
+        self.failed = failed
+        super().__init__(f"{effect.name}: the twin failed at every evaluated parameter point")
+
+
+def nominal_terms(twin: Twin, records: list[Record]) -> list[Term]:
+    """Terms of `records` against the nominal twin; a nominal run that blows up is an error of
+    the record's scenario (InputError naming the record, scenario and seed)."""
+    out = []
+    for record in records:
+        try:
+            out.extend(twin.terms(record))
+        except coupled.RunFailed as exc:
+            raise InputError(str(record.folder / "record.yaml"),
+                             f"the nominal twin of scenario {exc.scenario} with these conditions "
+                             f"cannot run (bed seed {exc.seed}): {exc.message}") from None
+    return out
+
+
 @dataclass
 class Fit:
-    """An effect fitted on the training records."""
+    """An effect fitted on the training records; `failed` lists the parameter points where the
+    twin could not run, `note` how the fit fell back."""
 
     effect: Effect
     values: dict
@@ -168,6 +198,8 @@ class Fit:
     deviance: float
     bic: float
     terms: list[Term] = field(default_factory=list)
+    failed: list[dict] = field(default_factory=list)
+    note: str | None = None
 
     def summary(self, nominal_deviance: float, null_mean: float, nominal_bic: float) -> dict:
         """JSON-ready summary: values ± sigma, ΔBIC, share of the excess removed."""
@@ -181,25 +213,50 @@ class Fit:
             "share_removed": (nominal_deviance - self.deviance) / excess,
             "residual_significant": significant(self.terms),
             "max_residual_z": max((t.z for t in self.terms), default=0.0),
+            "failed_points": self.failed, "note": self.note,
         }
 
 
-def _objective(twin: Twin, records: list[Record], effect: Effect):
+def _objective(twin: Twin, records: list[Record], effect: Effect, failed: list[dict]):
+    """D(u) over the training records; +inf where a study run blows up, the point appended
+    once to `failed` (parameters, record, scenario, seed, error)."""
     def deviance(u) -> float:
         values = {p.name: p.from_unit(float(x))
                   for p, x in zip(effect.parameters, np.atleast_1d(u))}
-        return sum(t.deviance for r in records for t in twin.terms(r, effect, values))
+        total_deviance = 0.0
+        for record in records:
+            try:
+                total_deviance += sum(t.deviance for t in twin.terms(record, effect, values))
+            except coupled.RunFailed as exc:
+                point = {"parameters": {k: float(v) for k, v in values.items()},
+                         "record": record.name, "scenario": exc.scenario, "seed": exc.seed,
+                         "error": exc.message}
+                if point not in failed:
+                    failed.append(point)
+                return math.inf
+        return total_deviance
     return deviance
 
 
 def fit_effect(twin: Twin, records: list[Record], effect: Effect, start=None) -> Fit:
-    """Minimise the training deviance of `effect` over its prior (module docstring)."""
-    f = _objective(twin, records, effect)
+    """Minimise the training deviance of `effect` over its prior (module docstring).
+
+    Raises:
+        EffectNotEvaluated: the twin failed at every parameter point of a coarse fit.
+    """
+    failed: list[dict] = []
+    f = _objective(twin, records, effect, failed)
     k = len(effect.parameters)
     if start is None and any(o.probe in coupled.STUDIES and o.probe in effect.touches
                              for r in records for o in r.observables):
-        u0, hess = _coarse_fit(f, k)
-        return _fit(twin, records, effect, u0, _sigma(hess, u0, effect))
+        u0, hess, note = _coarse_fit(f, k)
+        if u0 is None:
+            raise EffectNotEvaluated(effect, failed)
+        sigma = (_sigma(hess, u0, effect) if hess is not None
+                 else {p.name: None for p in effect.parameters})
+        fit = _fit(twin, records, effect, u0, sigma)
+        fit.failed, fit.note = failed, note
+        return fit
     if start is not None:
         u0 = np.array(start, dtype=float)
     elif k == 1:
@@ -225,7 +282,9 @@ def fit_effect(twin: Twin, records: list[Record], effect: Effect, start=None) ->
                                 options={"xatol": 2e-3, "fatol": 0.05, "maxfev": 30 * k,
                                          "initial_simplex": simplex})
         u0 = res.x if res.fun <= f(u0) else u0
-    return _fit(twin, records, effect, u0, _curvature_sigma(f, u0, effect))
+    fit = _fit(twin, records, effect, u0, _curvature_sigma(f, u0, effect))
+    fit.failed = failed
+    return fit
 
 
 def _fit(twin: Twin, records: list[Record], effect: Effect, u0: np.ndarray,
@@ -236,21 +295,31 @@ def _fit(twin: Twin, records: list[Record], effect: Effect, u0: np.ndarray,
     return Fit(effect, values, sigma, dev, dev + len(u0) * math.log(max(n, 1)), terms)
 
 
-def _coarse_fit(f, k: int) -> tuple[np.ndarray, np.ndarray]:
+def _coarse_fit(f, k: int) -> tuple[np.ndarray | None, np.ndarray | None, str | None]:
     """Minimum of D on a coarse grid (:data:`COARSE_GRID`) refined by a quadratic model (one
-    more evaluation at its vertex), and the model's Hessian: for fits that run whole coupled
-    studies (minutes each), whose seed noise a smooth model averages. 1-D: the parabola through
-    the best grid point and its neighbours; more: least squares over the grid."""
+    more evaluation at its vertex), the model's Hessian and a note on any fallback: for fits
+    that run whole coupled studies (minutes each), whose seed noise a smooth model averages.
+    1-D: the parabola through the best grid point and its nearest finite neighbours; more: least
+    squares over the grid. Non-finite scores (failed twin runs) are left out; with fewer finite
+    points than the quadratic's coefficients the best finite grid point is returned with no
+    Hessian, and with none finite (None, None, note)."""
     n = COARSE_GRID if k == 1 else 3
     axes = [np.linspace(0.0, 1.0, n)] * k
     mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, k)
-    scores = np.array([f(u) for u in mesh])
-    best = int(np.argmin(scores))
-    use = np.arange(len(mesh))
-    if k == 1:
-        first = min(max(best - 1, 0), n - 3)
-        use = np.arange(first, first + 3)
+    scores = np.array([f(u) for u in mesh], dtype=float)
+    finite = np.flatnonzero(np.isfinite(scores))
+    if not len(finite):
+        return None, None, f"the twin failed at all {len(mesh)} grid points"
+    best = int(finite[np.argmin(scores[finite])])
     pairs = [(i, j) for i in range(k) for j in range(i, k)]
+    n_coef = 1 + k + len(pairs) if k > 1 else 3
+    if len(finite) < n_coef:
+        return mesh[best], None, (
+            f"{len(finite)} of {len(mesh)} grid points finite, fewer than the quadratic "
+            f"model's {n_coef}: the best finite grid point is taken, without σ")
+    use = finite
+    if k == 1:
+        use = np.sort(finite[np.argsort(np.abs(finite - best), kind="stable")[:3]])
     u = mesh[use]
     design = np.hstack([np.ones((len(u), 1)), u] + [(u[:, i] * u[:, j])[:, None]
                                                    for i, j in pairs])
@@ -260,11 +329,13 @@ def _coarse_fit(f, k: int) -> tuple[np.ndarray, np.ndarray]:
     for (i, j), c in zip(pairs, coef[k + 1:]):
         hess[i, j] = hess[j, i] = c * (2.0 if i == j else 1.0)
     u0 = mesh[best]
+    note = None if len(finite) == len(mesh) else \
+        f"quadratic model over the {len(finite)} finite of {len(mesh)} grid points"
     if np.all(np.linalg.eigvalsh(hess) > 0):
         vertex = np.clip(np.linalg.solve(hess, -grad), 0.0, 1.0)
-        if f(vertex) < scores[best]:
+        if f(vertex) < scores[best]:  # False where the vertex run fails (+inf)
             u0 = vertex
-    return u0, hess
+    return u0, hess, note
 
 
 def _curvature_sigma(f, u0: np.ndarray, effect: Effect, h: float = 0.01) -> dict:
@@ -324,8 +395,12 @@ def heldout(twin: Twin, records: list[Record], fit: Fit | None) -> dict | None:
     """Gap before and after the chosen effect on held-out records (module docstring, 3.)."""
     if not records or fit is None:
         return None
-    before = [t for r in records for t in twin.terms(r)]
-    after = [t for r in records for t in twin.terms(r, fit.effect, fit.values)]
+    before = nominal_terms(twin, records)
+    try:
+        after = [t for r in records for t in twin.terms(r, fit.effect, fit.values)]
+    except coupled.RunFailed as exc:
+        return {"could_not_evaluate": f"the twin with {fit.effect.name} at the fitted values "
+                                      f"fails on a held-out record: {exc}"}
     d0, null, _ = total(before)
     d1, _, _ = total(after)
     rows = []
@@ -347,7 +422,7 @@ def diagnose(train: list[Record], holdout: list[Record] | None = None,
     twin = twin or Twin()
     holdout = holdout or []
     names = list(LIBRARY) if effect_names is None else list(effect_names)
-    nominal = [t for r in train for t in twin.terms(r)]
+    nominal = nominal_terms(twin, train)
     d0, null, n = total(nominal)
     result = {
         "records": [r.name for r in train], "holdout_records": [r.name for r in holdout],
@@ -364,7 +439,7 @@ def diagnose(train: list[Record], holdout: list[Record] | None = None,
                     "total_p_value": total_p_value(nominal),
                     "significant": significant(nominal)},
         "where": gap_table(nominal), "effects": [], "unavailable_effects": [],
-        "untestable_effects": [],
+        "untestable_effects": [], "unevaluated_effects": [],
     }
     if not significant(nominal):
         result.update(verdict="no significant gap", effect="none", heldout=None,
@@ -383,7 +458,13 @@ def diagnose(train: list[Record], holdout: list[Record] | None = None,
         elif not effect.touches & measured:
             result["untestable_effects"].append(name)
         else:
-            fits.append(fit_effect(twin, train, effect))
+            try:
+                fits.append(fit_effect(twin, train, effect))
+            except EffectNotEvaluated as exc:
+                result["unevaluated_effects"].append({
+                    "effect": name, "reason": "could not be evaluated: the twin failed at "
+                    f"every parameter point tried ({len(exc.failed)})",
+                    "failed_points": exc.failed})
     fits.sort(key=lambda fit: fit.bic)
     result["effects"] = [fit.summary(d0, null, d0) for fit in fits]
     chosen = None
@@ -394,10 +475,17 @@ def diagnose(train: list[Record], holdout: list[Record] | None = None,
             pair = combined(fits[0].effect, fits[1].effect)
             start = [p.to_unit(v) for f in fits[:2] for p, v in
                      zip(f.effect.parameters, f.values.values())]
-            both = fit_effect(twin, train, pair, start=start)
-            result["effects"].insert(0, both.summary(d0, null, d0))
-            if both.bic < fits[0].bic - BIC_MARGIN and not significant(both.terms):
-                chosen = both
+            try:
+                both = fit_effect(twin, train, pair, start=start)
+            except coupled.RunFailed as exc:  # the pair's optimum itself fails
+                result["unevaluated_effects"].append({
+                    "effect": pair.name, "reason": f"could not be evaluated: {exc}",
+                    "failed_points": []})
+                both = None
+            if both is not None:
+                result["effects"].insert(0, both.summary(d0, null, d0))
+                if both.bic < fits[0].bic - BIC_MARGIN and not significant(both.terms):
+                    chosen = both
     if chosen is None:
         best = fits[0] if fits else None
         result.update(verdict="unexplained", effect="unexplained",

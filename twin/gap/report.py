@@ -75,6 +75,7 @@ def markdown(result: dict) -> str:
                        f"{', '.join(result['untestable_effects'])} (not fitted).")
         if result["unavailable_effects"]:
             out.append(f"\nNot available in this twin: {', '.join(result['unavailable_effects'])}.")
+        out += _failed_lines(result)
         if result["effect"] == "unexplained":
             out += ["", "No library effect removes the gap. Residual after the best candidate:",
                     ""]
@@ -83,7 +84,9 @@ def markdown(result: dict) -> str:
         out += _where_rows(result.get("residual") or [], limit=8)
     out += ["", "## 3. How far it shrinks (held-out records)", ""]
     held = result.get("heldout")
-    if not held:
+    if held and "could_not_evaluate" in held:
+        out.append(f"Not measured: {held['could_not_evaluate']}.")
+    elif not held:
         out.append("No held-out records were given (or there is no gap to shrink).")
     else:
         out.append(f"Deviance {_fmt(held['deviance_before'])} -> {_fmt(held['deviance_after'])}"
@@ -96,6 +99,28 @@ def markdown(result: dict) -> str:
                        f"{_fmt(r['z_before'], 3)} | {_fmt(r['z_after'], 3)} | "
                        f"{_fmt(r['reduction'], 3)} |")
     return "\n".join(out) + "\n"
+
+
+def _failed_lines(result: dict) -> list[str]:
+    """Effects that could not be evaluated, and every effect's failed parameter points."""
+    out = []
+    for e in result.get("unevaluated_effects") or []:
+        out.append(f"\n**{e['effect']}: {e['reason']}** (not fitted, never accepted).")
+    rows = [(e["effect"], point) for e in [*result["effects"],
+                                           *(result.get("unevaluated_effects") or [])]
+            for point in e.get("failed_points") or []]
+    notes = [f"{e['effect']}: {e['note']}" for e in result["effects"] if e.get("note")]
+    if rows:
+        out += ["", "Failed twin evaluations (deviance +inf; the fit uses the other points):", "",
+                "| effect | parameters | record | scenario | seed | error |",
+                "|---|---|---|---|---:|---|"]
+        for name, point in rows:
+            params = ", ".join(f"{k} = {_fmt(v)}" for k, v in point["parameters"].items())
+            out.append(f"| {name} | {params} | {point['record']} | {point['scenario']} | "
+                       f"{point['seed']} | {point['error']} |")
+    if notes:
+        out += [""] + [f"Fit note, {n}." for n in notes]
+    return out
 
 
 def plot(result: dict, file: Path) -> None:
