@@ -98,9 +98,13 @@ def test_nominal_conditions_take_the_regress_baseline_seeds(tmp_path):
     grains = stored["scoop_0p01g.sample_particles"]["seeds"]
     p, sample = statistics.fmean(seeds) / 100, statistics.fmean(grains)
     assert loss == pytest.approx(p, rel=1e-12)
-    # one more realisation, s sqrt(1 + 1/n), floored by the binomial scatter and one grain
+    # one more realisation, s sqrt(1 + 1/n), floored by the binomial scatter sqrt(c (1 - c/N))
+    # grains (c, N: the seeds' mean lost and sample grains) and one grain, times the seeds' mean
+    # 1/N (the samples differ between beds, so this is not sqrt(p (1 - p) / N))
+    lost = statistics.fmean(s / 100 * g for s, g in zip(seeds, grains))
+    per_grain = statistics.fmean(1 / g for g in grains)
     expected = max(statistics.stdev(seeds) / 100 * math.sqrt(1 + 1 / n),
-                   math.sqrt(p * (1 - p) / sample), 1 / sample)
+                   max(math.sqrt(lost * (1 - lost / sample)), 1.0) * per_grain)
     assert loss_sigma == pytest.approx(expected, rel=1e-12)
     grain_g = 1e3 * 3000.0 * 4 / 3 * math.pi * 0.0012**3  # bed grain of the ci chain
     assert mass == pytest.approx(statistics.fmean(grains) * grain_g, rel=1e-12)
