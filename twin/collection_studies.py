@@ -63,7 +63,7 @@ from pathlib import Path
 import numpy as np
 
 from dem.schema import load
-from twin.studies import SCENARIO_DIR
+from twin.studies import SCENARIO_DIR, with_bed_seed
 
 GRAVITIES = {"1g": 9.81, "0p01g": 0.113}
 """Gravity label -> |g| (m/s²): Earth and Enceladus (table 4.30)."""
@@ -389,8 +389,7 @@ def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None) -> dic
     from twin.twin_config import TwinConfig
     from twin.twin_run import TwinRun
 
-    raw = {**raw, "dem": {**raw["dem"], "particles": {"bed": {**raw["dem"]["particles"]["bed"],
-                                                               "seed": int(seed)}}}}
+    raw = with_bed_seed(raw, seed)
     config = load(TwinConfig, raw["twin"], "twin")
     run = TwinRun(config, raw["dem"], seed=seed)
     tracker = (GrainTracker if "cup" in run.coupler.mesh_names else FlowSampler)(run)

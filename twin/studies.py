@@ -551,11 +551,21 @@ def run_dir_figures(run_dir: str | Path) -> dict:
     return figures
 
 
+def with_bed_seed(raw: dict, seed: int) -> dict:
+    """The scenario mapping `raw` with its bed's insertion seed set to `seed` (the seed of a
+    study run: the bed packing is what differs between runs)."""
+    particles = raw["dem"]["particles"]
+    return {**raw, "dem": {**raw["dem"], "particles": {
+        **particles, "bed": {**particles["bed"], "seed": int(seed)}}}}
+
+
 def run_scoop_chain(raw: dict, seed: int = 0, out_dir: str | Path | None = None) -> dict:
-    """Run a scoop-chain scenario mapping; the runner's results plus :func:`chain_figures`."""
+    """Run a scoop-chain scenario mapping with the bed seeded by `seed`; the runner's results
+    plus :func:`chain_figures`."""
     from twin.twin_config import TwinConfig
     from twin.twin_run import TwinRun
 
+    raw = with_bed_seed(raw, seed)
     config = load(TwinConfig, raw["twin"], "twin")
     run = TwinRun(config, raw["dem"], seed=seed)
     snaps = Snapshots(run)
@@ -585,9 +595,7 @@ def run_ci_study(name: str, seed: int = 0, overrides: list[str] = (),
     bed's insertion seed (the run's own seed changes nothing else in the chain)."""
     from twin.scenario import load_raw
 
-    raw = load_raw(SCENARIO_DIR / CI_STUDIES[name],
-                   [f"dem.particles.bed.seed={int(seed)}", *overrides])
-    return run_scoop_chain(raw, seed, out_dir)
+    return run_scoop_chain(load_raw(SCENARIO_DIR / CI_STUDIES[name], overrides), seed, out_dir)
 
 
 def regression_figures(results: dict) -> dict[str, float]:

@@ -52,7 +52,6 @@ from typing import Callable
 import numpy as np
 
 from dem.errors import BlowUpError, InputError
-from dem.schema import apply_override
 
 SEEDS = 3
 """Bed seeds per twin prediction (the regress baseline's count)."""
@@ -209,9 +208,7 @@ def run_figures(raw: dict, seed: int) -> dict[str, float]:
     module = _module(kind)
     try:
         if kind == "scoop_chain":
-            seeded = copy.deepcopy(raw)
-            apply_override(seeded, f"dem.particles.bed.seed={int(seed)}")  # as run_ci_study
-            results = module.run_scoop_chain(seeded, seed)
+            results = module.run_scoop_chain(raw, seed)
             end = results["accounting"]["end"]
         else:
             results = module.run_case(raw, seed)
