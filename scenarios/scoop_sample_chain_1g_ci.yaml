@@ -47,7 +47,7 @@ dem:
       material: particle
       wall_material: al6061
       origin_m:
-      - 0.896
+      - 0.852
       - 0.0
       - -0.0135
       seed: 0
@@ -68,7 +68,7 @@ dem:
   - type: plane
     name: channel_front
     point_m:
-    - 0.927
+    - 0.883
     - 0.0
     - 0.0
     normal:
@@ -97,7 +97,7 @@ dem:
       thickness_m: 0.002
       element_size_m: 1.0
     position_m:
-    - 0.863
+    - 0.819
     - 0.0
     - -0.0105
     quaternion_wxyz:
@@ -115,7 +115,7 @@ dem:
       thickness_m: 0.002
       element_size_m: 1.0
     position_m:
-    - 0.896
+    - 0.852
     - 0.01
     - -0.0315
     quaternion_wxyz:
@@ -133,7 +133,7 @@ dem:
       thickness_m: 0.002
       element_size_m: 1.0
     position_m:
-    - 0.768
+    - 0.724
     - 0.03
     - -0.0145
     quaternion_wxyz:
@@ -151,7 +151,7 @@ dem:
       thickness_m: 0.002
       element_size_m: 1.0
     position_m:
-    - 0.88
+    - 0.836
     - 0.03
     - -0.0145
     quaternion_wxyz:
@@ -169,7 +169,7 @@ dem:
       thickness_m: 0.002
       element_size_m: 1.0
     position_m:
-    - 0.825
+    - 0.781
     - 0.014
     - -0.0555
     quaternion_wxyz:
@@ -187,7 +187,7 @@ dem:
       thickness_m: 0.002
       element_size_m: 1.0
     position_m:
-    - 0.825
+    - 0.781
     - 0.044
     - -0.0555
     quaternion_wxyz:
@@ -197,17 +197,17 @@ dem:
     - 0.270598050073
   domain:
     min_m:
-    - 0.7
+    - 0.656
     - -0.02
     - -0.0235
     max_m:
-    - 0.937
+    - 0.893
     - 0.054
     - 0.25
 twin:
   model:
-    file: models/ultrasonic_scoop/scene.xml
-    keyframe: home
+    file: models/ibarm/scene_scoop_work.xml
+    keyframe: scoop_work
   motions:
   - type: rotate
     name: pre_tilt
@@ -218,8 +218,8 @@ twin:
   - type: rotate
     name: deploy
     joint: shoulder_pitch_joint
-    angle_deg: 0.35
-    rate_degps: 0.637
+    angle_deg: 0.368
+    rate_degps: 0.67
     ramp_s: 0.2
   - type: rotate
     name: scooping
@@ -229,44 +229,44 @@ twin:
   - type: rotate
     name: ascend
     joint: shoulder_pitch_joint
-    angle_deg: -0.311291
-    rate_degps: 0.07782275
+    angle_deg: -3.986124
+    rate_degps: 0.996531
     start_s: after_previous
   - type: rotate
     name: ascend_elbow
     joint: elbow_joint
-    angle_deg: -4.378715
-    rate_degps: 1.09467875
+    angle_deg: 3.104011
+    rate_degps: 0.77600275
     start_s: with_previous
   - type: rotate
     name: ascend_scoop
     joint: scoop_wrist_joint
-    angle_deg: 4.690006
-    rate_degps: 1.1725015
+    angle_deg: 0.882113
+    rate_degps: 0.22052825
     start_s: with_previous
   - type: rotate
     name: move_to_lander
     joint: shoulder_yaw_joint
-    angle_deg: 1.806817
-    rate_degps: 0.45170425
+    angle_deg: 1.900079
+    rate_degps: 0.47501975
     start_s: after_previous
   - type: rotate
     name: move_to_lander_shoulder
     joint: shoulder_pitch_joint
-    angle_deg: 5.220361
-    rate_degps: 1.30509025
+    angle_deg: -3.133807
+    rate_degps: 0.78345175
     start_s: with_previous
   - type: rotate
     name: move_to_lander_elbow
     joint: elbow_joint
-    angle_deg: -10.102935
-    rate_degps: 2.52573375
+    angle_deg: 7.547104
+    rate_degps: 1.886776
     start_s: with_previous
   - type: rotate
     name: move_to_lander_scoop
     joint: scoop_wrist_joint
-    angle_deg: 4.882574
-    rate_degps: 1.2206435
+    angle_deg: -4.413297
+    rate_degps: 1.10332425
     start_s: with_previous
   - type: rotate
     name: deposit

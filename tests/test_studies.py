@@ -1,6 +1,6 @@
-"""Scoop sample chain (§4.4): the disturbances of the three library chains, the 0.01 g chain's
-path on IBARM's kinematics per size, and the chain figures of a recorded run directory
-(:func:`twin.studies.run_dir_figures`) on a synthetic run."""
+"""Scoop sample chain (§4.4): the disturbances of the three library chains, the working pose, the
+reach margin and path of every chain on IBARM's kinematics per size, and the chain figures of a
+recorded run directory (:func:`twin.studies.run_dir_figures`) on a synthetic run."""
 
 import json
 import math
@@ -41,11 +41,11 @@ def test_disturbance_lifts_grains_only_at_enceladus_gravity(gravity, lifts):
 
 
 @pytest.mark.parametrize("gravity, ratio, deposit_mm", [
-    ("1g", 1.0, 0.304), ("0p1g", 0.1, 3.04), ("0p01g", 0.113 / 9.81, 26.4)])
+    ("1g", 1.0, 0.304), ("0p1g", 0.1, 3.04), ("0p01g", 0.01, 30.4)])
 def test_chain_stiffness_and_deposit_line(gravity, ratio, deposit_mm):
-    # §4.4.1: k ∝ g, f ∝ √k, eq. 4.32 peak A / (2πf)² (0.015 g at 3.5 Hz: 0.304 mm at 1 g); the
-    # 0.01 g chain keeps 1.15 %, not case study 3's 1 % (studies.SCOOP_STIFFNESS: IBARM cannot
-    # realise the 30 mm line at the deposit pose). Closed forms to 0.5 % (26.4 is rounded).
+    # §4.4.2 case studies 1-3: full, 10 % and 1 % arm stiffness; f ∝ √k, eq. 4.32 peak
+    # A / (2πf)² (0.015 g at 3.5 Hz: 0.304 mm at 1 g; at 1 %, 0.35 Hz: 30.4 mm, the case study's
+    # "about 30 mm"). Closed forms to 0.5 % (the expected values are rounded to 3 digits).
     _, model = chain_disturbance(gravity)
     assert model.stiffness_ratio == pytest.approx(ratio, rel=1e-12)
     assert model.peak_position_m("deposit") * 1e3 == pytest.approx(deposit_mm, rel=5e-3)
@@ -100,27 +100,39 @@ def test_run_dir_figures_follow_the_recorded_scoop(tmp_path):
     assert (end["in_scoop"], end["delivered"], end["lost"], end["in_bed"]) == (1, 1, 1, 1)
 
 
-@pytest.mark.parametrize("size", [
-    "ci",
-    pytest.param("study", marks=pytest.mark.xfail(strict=True, reason=(
-        "measured: at study size (70 Hz servos) the 0.01 g deposit line drives IBARM into its "
-        "elbow singularity at 21.56 s (smallest Jacobian singular value 0.0006 m/rad, the elbow "
-        "whips round); docs/studies.md, 'The disturbances against §4.4.1-4.4.2'"))),
-])
-def test_enceladus_chain_stays_on_its_path(size):
-    # MuJoCo only, the whole 0.01 g chain (the largest disturbance lines): the scoop site stays
-    # in the chain's workspace, x 0.75-0.95 m, z -0.01-0.12 m (planned path plus the 26 mm
-    # deposit line: x 0.78-0.92, z 0.00-0.08). A servo that loses the arm throws it metres off.
-    raw = studies.scoop_chain_scenario("0p01g", size)
-    raw["twin"]["gravity_mps2"] = raw["dem"]["gravity_mps2"]
-    run = TwinRun(load(TwinConfig, raw["twin"], "twin"), None)
-    site = run.model.site("scoop_site").id
-    low, high = np.full(3, np.inf), np.full(3, -np.inf)
+def test_working_pose_keeps_the_scoop_pose_of_home():
+    # The working pose (studies.SCOOP_KEYFRAME) bends the elbow but leaves the scoop as in the
+    # home pose (orientation, height: the bed and the scooping arc are those of the home chain),
+    # 43.9 mm nearer the base; the offload cable end sits on the elbow. Forward kinematics of
+    # the same model: exact up to the keyframe's 9 printed digits (1e-8 rad -> < 1e-8 m).
+    import mujoco
 
-    def hook(time_s, steps, n):
-        np.minimum(low, run.data.site_xpos[site], out=low)
-        np.maximum(high, run.data.site_xpos[site], out=high)
+    model, data = studies.scoop_work_pose()
+    mujoco.mj_kinematics(model, data)
+    body = model.body("scoop_link").id
+    work = data.xpos[body].copy(), data.xquat[body].copy(), data.site("scoop_site").xpos.copy()
+    np.testing.assert_allclose(data.xpos[model.body("offload_link").id],
+                               data.xpos[model.body("forearm_link").id], atol=1e-8)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    mujoco.mj_kinematics(model, data)
+    np.testing.assert_allclose(work[0][[1, 2]], data.xpos[body][[1, 2]], atol=1e-8)
+    np.testing.assert_allclose(work[1], data.xquat[body], atol=1e-8)
+    assert work[2][0] - data.site("scoop_site").xpos[0] == pytest.approx(-0.0439, abs=5e-5)
 
-    run.run(None, hook)
-    assert run.data.time >= studies.CHAIN_END_S - 1e-9
-    assert low[0] >= 0.75 and high[0] <= 0.95 and low[2] >= -0.01 and high[2] <= 0.12, (low, high)
+
+@pytest.mark.parametrize("size", ["ci", "study"])
+@pytest.mark.parametrize("gravity", list(studies.SCOOP_GRAVITIES))
+def test_chain_keeps_reach_margin_and_its_path(gravity, size):
+    # MuJoCo only, the whole chain with its disturbances (1 % stiffness at 0.01 g: the 30 mm
+    # deposit line): the smallest singular value of the pitch/yaw/elbow Jacobian at the scoop
+    # site stays >= studies.REACH_MARGIN_M_PER_RAD (0.15 m/rad) in every phase (measured in the
+    # working pose: >= 0.198 at every gravity and size; the home pose starts at 0.063 and its
+    # 1 % chain fell to 0.0006 and diverged at 21.56 s). A pose change that loses a quarter of
+    # the margin fails here. The scoop site stays in the chain's workspace, x 0.70-0.91 m, z
+    # -0.01-0.12 m (measured: x 0.747-0.868, z -0.003-0.075 at 0.01 g); a servo that loses the
+    # arm throws it metres off.
+    margin = studies.reach_margin_m_per_rad(studies.scoop_chain_scenario(gravity, size))
+    assert margin["end_s"] >= studies.CHAIN_END_S - 1e-9
+    assert min(margin["sigma_min"].values()) >= studies.REACH_MARGIN_M_PER_RAD, margin
+    low, high = margin["site_min_m"], margin["site_max_m"]
+    assert low[0] >= 0.70 and high[0] <= 0.91 and low[2] >= -0.01 and high[2] <= 0.12, (low, high)

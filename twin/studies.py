@@ -27,9 +27,10 @@ shoulder yaw. The gravity-scaled disturbances of table 4.41 (eq. 4.31–4.32, st
 displace the cavity centre through shoulder pitch, yaw and elbow, each starting upwards (φ = π
 in eq. 4.31, which the dissertation leaves open): at 0.01 g the ascend line is ±18 mm at
 0.35 Hz, and starting downwards would drive the scoop, still in the bed, onto the ground of the
-shallow ci bed. Gravity 9.81 / 0.981 / 0.113 m/s² with 100 / 10 / 1.15 % arm stiffness
-(:data:`SCOOP_STIFFNESS`: 0.981, not table 4.38's 0.918, which is not 10 % of 9.81; 1.15 %, not
-case study 3's 1 %, which IBARM cannot realise at this chain's deposit pose).
+shallow ci bed. Gravity 9.81 / 0.981 / 0.113 m/s² with 100 / 10 / 1 % arm stiffness
+(:data:`SCOOP_STIFFNESS`, case studies 1-3; 0.981, not table 4.38's 0.918, which is not 10 % of
+9.81). The arm works in its ``scoop_work`` pose, elbow bent, which keeps the reach margin
+:data:`REACH_MARGIN_M_PER_RAD` in every phase (:data:`SCOOP_MODEL_FILE`).
 
 The bed fills a channel (x along the scoop path; 20 mm wide at ci size: the 8 mm scoop with 2.5
 grains' clearance each side) that covers the scooping path, so the bed cannot slump away; the
@@ -61,18 +62,14 @@ SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 SCOOP_GRAVITIES = {"1g": 9.81, "0p1g": 0.981, "0p01g": 0.113}
 """Gravity label -> |g| (m/s²): Earth, 10 % of Earth, Enceladus (table 4.38)."""
 
-SCOOP_STIFFNESS = {"1g": 1.0, "0p1g": 0.1, "0p01g": 0.113 / 9.81}
-"""Gravity label -> arm stiffness as a fraction of the 1 g arm's (k ∝ g, §4.4.1). §4.4.2's case
-studies 1 and 2 have "full" and "10% full RA's stiffness"; case study 3 has "1% full" at 0.113
-m/s², and its figures are those of 1 % (deposit line 30 mm at 10 % of the 1 g frequency), but
-the twin keeps 0.113 / 9.81 = 1.15 % (26.4 mm at 10.7 %): IBARM cannot realise the 1 % deposit
-line at the deposit pose of this chain (measured, MuJoCo only, ci: the arm is 0.9 m long and
-nearly straight, its smallest Jacobian singular value falls from 0.12 to 0.0004 m/rad as the
-line's x component reaches 28 mm, and the elbow whips round at 21.6 s). The 1.15 % line is at
-the edge too: it stays clear (≥ 0.055 m/rad) only at ci size, whose 35 Hz servos lag it; the
-study size's 70 Hz servos follow it into the same singularity at 21.56 s (measured, MuJoCo only
-and coupled). A move to lander 20° from −x instead of 45° keeps the 1 % line clear at ci and
-study size (≥ 0.070 m/rad, measured) but needs the chamber and channel moved."""
+SCOOP_STIFFNESS = {"1g": 1.0, "0p1g": 0.1, "0p01g": 0.01}
+"""Gravity label -> arm stiffness as a fraction of the 1 g arm's: §4.4.2's case studies, "full",
+"10% full" and "1% full RA's stiffness" (k ∝ g, §4.4.1, with 1 % for Enceladus' 0.113 m/s²:
+deposit line 30.4 mm at 0.35 Hz, case study 3's "about 30 mm" at "about 10 %" of the frequency).
+The chain runs in IBARM's working pose (:data:`SCOOP_KEYFRAME`), which has the reach margin for
+it; in the home pose (arm nearly straight) the 1 % deposit line drove the arm into its elbow
+singularity (smallest Jacobian singular value 0.0004 m/rad at 21.6 s, measured, MuJoCo only),
+which is why the chain ran at 1.15 % (0.113 / 9.81) until the pose moved."""
 
 SCOOP_REFERENCE = {
     "1g": "§4.4.2 case study 1 (tables 4.37-4.41): total loss < 5 %",
@@ -127,7 +124,26 @@ SCOOP_CAVITY_MAX_M = (0.0095, 0.0036, -0.0925)
 """Cavity box in the scoop frame (dem.geometry.curved_scoop: 0.5 mm walls, rim at r = 94 mm,
 plus 1.5 mm above the rim for the heap)."""
 
-CHANNEL_X_M = (0.865, 0.927)
+SCOOP_MODEL_FILE = "models/ibarm/scene_scoop_work.xml"
+SCOOP_KEYFRAME = "scoop_work"
+"""The chain's model and start pose: IBARM + scoop (the generated scene, included) in the working
+pose ``scoop_work``: elbow up and bent 45° (shoulder pitch −0.1 rad, elbow 0.781 rad), the scoop
+in its home orientation and height, 43.9 mm nearer the base (scoop site at x = 0.855 m). The
+home pose (forearm horizontal, elbow −0.5 rad) has the arm nearly straight: the smallest
+singular value of the pitch/yaw/elbow Jacobian at the scoop site is 0.063 m/rad there and falls
+to 0.0006 m/rad when case study 3's 1 % deposit line (30 mm) stretches it (measured, MuJoCo
+only); the working pose keeps :data:`REACH_MARGIN_M_PER_RAD` over every chain."""
+
+REACH_MARGIN_M_PER_RAD = 0.15
+"""Criterion of the working pose: the smallest singular value of the disturbance Jacobian
+(shoulder pitch, yaw, elbow columns at ``scoop_site``) stays at least this in every phase of
+every chain, ci and study size, disturbances included (:func:`reach_margin_m_per_rad`; measured
+in ``scoop_work``: ≥ 0.198 m/rad, 3/4 of which is this bound, so a pose change that loses a
+quarter of the margin fails the test). The home pose starts at 0.063 m/rad; there the 1 % line
+drove it to 0.0006, the damped pseudo-inverse turned the 30 mm line into elbow swings of
+hundreds of degrees and MuJoCo diverged."""
+
+CHANNEL_X_M = (0.821, 0.883)
 """Channel along x: from behind the scoop at the start of scooping to ahead of its furthest
 point (the ascend, whose 0.01 g disturbance reaches 0.923 m; checked on the MJCF kinematics in
 the tests). The bed fills it: spheres with μr = 0.005 (table 4.40) slump almost flat into any
@@ -145,7 +161,7 @@ WALL_TOP_Z_M = 0.0015
 """Top of the plate walls: 5 mm over the nominal bed top (z = −3.5 mm at every size) and 6 mm
 under the lowest point of the scoop outside the channel (7.5 mm, in the 0.01 g deposit)."""
 
-CHAMBER_X_M = (0.770, 0.880)
+CHAMBER_X_M = (0.726, 0.836)
 CHAMBER_Y_M = (0.016, 0.044)
 """The science instrument chamber the deposit pours into (§4.4: "deposit into science
 instrument chamber"; the dissertation gives no size): a box of four plates on the ground up to
@@ -154,14 +170,14 @@ to lander (scoop at y = 24–32 mm; mouth at x = 0.853 → 0.785 m, z ≈ 0.04 m
 the scoop from 8° mouth-up to 32° mouth-down, on the MJCF kinematics; at 0.01 g the deposit
 disturbance swings it ±30 mm along x)."""
 
-DOMAIN_X_MIN_M = 0.70
+DOMAIN_X_MIN_M = 0.656
 """Domain's back end: behind the 0.01 g deposit swing, over the ground the spill lands on."""
 
 PRE_TILT_DEG = 8.5
 """Wrist angle at the start of the 17° arc, which passes the lowest point and ends mouth-up."""
-DEPLOY_DEG = 0.35
-"""Shoulder pitch that lowers the scoop 5.5 mm: the lowest point of the scooping arc lies ~4.5 mm
-under the bed surface."""
+DEPLOY_DEG = 0.368
+"""Shoulder pitch that lowers the scoop 5.5 mm (on the 0.855 m lever of the working pose): the
+lowest point of the scooping arc lies ~4.5 mm under the bed surface."""
 
 
 ASCEND_M = 0.040
@@ -183,17 +199,24 @@ no direction, and each axis alone fails (measured on the ci chain):
 SCOOP_PHASES = ("scooping", "ascend", "move_to_lander", "deposit")
 
 
+def scoop_work_pose():
+    """IBARM + scoop (:data:`SCOOP_MODEL_FILE`) and its data in the pose :data:`SCOOP_KEYFRAME`."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(str(SCENARIO_DIR.parent / SCOOP_MODEL_FILE))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key(SCOOP_KEYFRAME).id)
+    return model, data
+
+
 def straight_move_angles_deg(steps_m: list[tuple[float, float]]) -> list[tuple[float, ...]]:
     """Shoulder pitch, elbow, wrist increments (deg) that move the scoop cavity centre by each
     (dx, dz) of `steps_m` in turn at constant tool orientation (Newton on the MJCF kinematics),
-    starting from the end of scooping (home pose, shoulder pitch + ``DEPLOY_DEG``, wrist
+    starting from the end of scooping (working pose, shoulder pitch + ``DEPLOY_DEG``, wrist
     ``PRE_TILT_DEG`` − 17°)."""
     import mujoco
 
-    model = mujoco.MjModel.from_xml_path(str(SCENARIO_DIR.parent / "models" / "ultrasonic_scoop"
-                                             / "scene.xml"))
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, 0)
+    model, data = scoop_work_pose()
     adr = [model.joint(n).qposadr[0] for n in
            ("shoulder_pitch_joint", "elbow_joint", "scoop_wrist_joint")]
     q = data.qpos.copy()
@@ -228,10 +251,7 @@ def scoop_yaw_radius_m() -> float:
     the move to lander (MJCF kinematics): a yaw of d / r moves it d sideways (0.1 mm off)."""
     import mujoco
 
-    model = mujoco.MjModel.from_xml_path(str(SCENARIO_DIR.parent / "models" / "ultrasonic_scoop"
-                                             / "scene.xml"))
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, 0)
+    model, data = scoop_work_pose()
     pitch, elbow, wrist = np.sum(straight_move_angles_deg(
         [(0.0, ASCEND_M), (MOVE_TO_LANDER_M[0] / 2, 0.0)]), axis=0)
     for joint, angle in (("shoulder_pitch_joint", DEPLOY_DEG + pitch), ("elbow_joint", elbow),
@@ -240,6 +260,45 @@ def scoop_yaw_radius_m() -> float:
     mujoco.mj_kinematics(model, data)
     axis = data.xpos[model.body("shoulder_link").id]
     return float(np.linalg.norm((data.site("scoop_site").xpos - axis)[:2]))
+
+
+def reach_margin_m_per_rad(raw: dict) -> dict:
+    """Reach margin of a scoop chain: a MuJoCo-only run of the scenario mapping `raw` (gravity
+    from its ``dem`` block, disturbances on), sampled by the runner's progress hook (every 100
+    MuJoCo steps: 0.2 s at ci, 0.1 s at study size).
+
+    Returns:
+        ``sigma_min`` (phase -> smallest singular value of the shoulder pitch / yaw / elbow
+        columns of the ``scoop_site`` Jacobian, m/rad; ``rest`` after the deposit), the site's
+        ``site_min_m`` / ``site_max_m`` (world, [3]) and ``end_s``, the time reached.
+    """
+    import mujoco
+
+    from twin.twin_config import TwinConfig
+    from twin.twin_run import TwinRun
+
+    twin = {**raw["twin"], "gravity_mps2": raw["dem"]["gravity_mps2"]}
+    run = TwinRun(load(TwinConfig, twin, "twin"), None)
+    model, data = run.model, run.data
+    columns = [model.joint(n).dofadr[0]
+               for n in ("shoulder_pitch_joint", "shoulder_yaw_joint", "elbow_joint")]
+    site = model.site("scoop_site").id
+    names = ("pre_tilt", "deploy", *SCOOP_PHASES)
+    windows = [run.plan.window(n) for n in names]
+    jacobian = np.zeros((3, model.nv))
+    sigma = {n: math.inf for n in (*names, "rest")}
+    low, high = np.full(3, np.inf), np.full(3, -np.inf)
+
+    def hook(time_s, steps, n_particles):
+        mujoco.mj_jacSite(model, data, jacobian, None, site)
+        value = np.linalg.svd(jacobian[:, columns], compute_uv=False).min()
+        phase = next((w.name for w in windows if w.start_s <= time_s <= w.end_s), "rest")
+        sigma[phase] = min(sigma[phase], float(value))
+        np.minimum(low, data.site_xpos[site], out=low)
+        np.maximum(high, data.site_xpos[site], out=high)
+
+    run.run(None, hook)
+    return {"sigma_min": sigma, "site_min_m": low, "site_max_m": high, "end_s": float(data.time)}
 
 
 def _quaternion(axis: tuple[float, float, float], angle_rad: float) -> np.ndarray:
@@ -346,7 +405,7 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
         {"type": "rotate", "name": "pre_tilt", "joint": "scoop_wrist_joint",
          "angle_deg": PRE_TILT_DEG, "rate_degps": 10.0, "ramp_s": 0.3},
         {"type": "rotate", "name": "deploy", "joint": "shoulder_pitch_joint",
-         "angle_deg": DEPLOY_DEG, "rate_degps": 0.637, "ramp_s": 0.2},
+         "angle_deg": DEPLOY_DEG, "rate_degps": 0.67, "ramp_s": 0.2},
         {"type": "rotate", "name": "scooping", "joint": "scoop_wrist_joint", "angle_deg": -17.0,
          "rate_degps": 2.5},
         *group("ascend", (asc_p, asc_e, asc_w)),
@@ -357,7 +416,7 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
          "rate_degps": 5.0},
     ]
     twin = {
-        "model": {"file": "models/ultrasonic_scoop/scene.xml", "keyframe": "home"},
+        "model": {"file": SCOOP_MODEL_FILE, "keyframe": SCOOP_KEYFRAME},
         "motions": motions,
         "duration_s": s.duration_s,
         "effects": {"disturbances": {
