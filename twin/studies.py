@@ -144,14 +144,15 @@ drove it to 0.0006, the damped pseudo-inverse turned the 30 mm line into elbow s
 hundreds of degrees and MuJoCo diverged."""
 
 CHANNEL_X_M = (0.821, 0.883)
-"""Channel along x: from behind the scoop at the start of scooping to ahead of its furthest
-point (the ascend, whose 0.01 g disturbance reaches 0.923 m; checked on the MJCF kinematics in
-the tests). The bed fills it: spheres with μr = 0.005 (table 4.40) slump almost flat into any
-empty part (measured: a 12 mm bed filling 60 % of the channel spread to two layers before
-scooping). The front (+x) and right (−y) walls are planes, which the scoop never reaches; the
-back (−x) and left (+y) walls are low plates (up to :data:`WALL_TOP_Z_M`), because the move to
-lander carries the scoop over the left one and the deposit swings it back past the back one
-(to 0.778 m at 0.01 g), where a plane would crush the grains it carries."""
+"""Channel along x: from behind the scoop at the start of scooping to ahead of its furthest point
+(the ascend, whose 0.01 g disturbance carries the scoop's front to 0.878 m; checked on the MJCF
+kinematics in the tests; the home-pose chain's channel, 43.9 mm nearer the base). The bed fills
+it: spheres with μr = 0.005 (table 4.40) slump almost flat into any empty part (measured: a 12
+mm bed filling 60 % of the channel spread to two layers before scooping). The front (+x) and
+right (−y) walls are planes, which the scoop never reaches; the back (−x) and left (+y) walls
+are low plates (up to :data:`WALL_TOP_Z_M`), because the move to lander carries the scoop over
+the left one and the deposit swings it back past the back one (its back to 0.737 m at 0.01 g),
+where a plane would crush the grains it carries."""
 
 CHANNEL_LEFT_Y_M = 0.010
 """The channel's left (+y, chamber-side) wall: 10 mm beside the scoop's centre line, 6 mm from
@@ -159,19 +160,20 @@ its side; a wider bed (full size, table 4.39's 75 mm) extends to −y."""
 
 WALL_TOP_Z_M = 0.0015
 """Top of the plate walls: 5 mm over the nominal bed top (z = −3.5 mm at every size) and 6 mm
-under the lowest point of the scoop outside the channel (7.5 mm, in the 0.01 g deposit)."""
+under the lowest point of the scoop outside the channel (3.2 mm, in the 0.01 g deposit,
+which swings it over the chamber)."""
 
 CHAMBER_X_M = (0.726, 0.836)
 CHAMBER_Y_M = (0.016, 0.044)
 """The science instrument chamber the deposit pours into (§4.4: "deposit into science
 instrument chamber"; the dissertation gives no size): a box of four plates on the ground up to
 :data:`WALL_TOP_Z_M`, 110 × 28 × 15 mm, beside the bed channel, under the scoop after the move
-to lander (scoop at y = 24–32 mm; mouth at x = 0.853 → 0.785 m, z ≈ 0.04 m as the wrist tilts
-the scoop from 8° mouth-up to 32° mouth-down, on the MJCF kinematics; at 0.01 g the deposit
-disturbance swings it ±30 mm along x)."""
+to lander (scoop at y = 21–32 mm; mouth at x = 0.848 → 0.781 m, z = 0.045 → 0.034 m as the
+wrist tilts the scoop from 8° mouth-up to 32° mouth-down, on the MJCF kinematics at 1 g; at
+0.01 g the deposit disturbance swings it ±30 mm along x and z)."""
 
 DOMAIN_X_MIN_M = 0.656
-"""Domain's back end: behind the 0.01 g deposit swing, over the ground the spill lands on."""
+"""Domain's back end: 8 cm behind the 0.01 g deposit swing, over the ground the spill lands on."""
 
 PRE_TILT_DEG = 8.5
 """Wrist angle at the start of the 17° arc, which passes the lowest point and ends mouth-up."""
@@ -186,7 +188,8 @@ ASCEND_M = 0.040
 MOVE_TO_LANDER_M = (-0.028284271, 0.028284271)
 """Move to lander: 40 mm at 10 mm/s (table 4.38) diagonally back (−x, towards the arm's base)
 and sideways (+y, on the shoulder yaw) to the instrument chamber beside the bed; table 4.38 gives
-no direction, and each axis alone fails (measured on the ci chain):
+no direction, and each axis alone failed (measured on the ci chain in the home pose, before
+the working pose :data:`SCOOP_KEYFRAME`; the diagonal was kept, not re-chosen, in it):
 
 * +x straightens the arm (elbow −33° → −4°): the pitch and elbow columns of the scoop-site
   Jacobian become parallel (smallest singular value 0.06 → 0 m/rad), the disturbance's servo
