@@ -267,8 +267,8 @@ def ellipsoid_point(u: np.ndarray, v: np.ndarray, a: float, b_el: float, b_az: f
 
 def ellipsoidal_guide(*, semi_major_axis_m: float = 0.108, semi_minor_elevation_m: float = 0.068,
                       semi_minor_azimuth_m: float = 0.050, polar_start_deg: float = 15.0,
-                      polar_end_deg: float = 150.0, azimuth_start_deg: float = 45.0,
-                      azimuth_end_deg: float = 135.0, thickness_m: float = 0.001,
+                      polar_end_deg: float = 141.0, azimuth_start_deg: float = 0.0,
+                      azimuth_end_deg: float = 180.0, thickness_m: float = 0.001,
                       element_size_m: float = 0.001) -> trimesh.Trimesh:
     """Sample transport guide: a shell patch of a tri-axial ellipsoid (table 4.33, §4.3.2).
 
@@ -276,12 +276,15 @@ def ellipsoidal_guide(*, semi_major_axis_m: float = 0.108, semi_minor_elevation_
     inclination to the horizontal is a mounting pose, applied in the model); +z along the
     elevation-plane semi-minor axis (68 mm); +y along the azimuth-plane semi-minor axis (50 mm).
     The elevation-plane foci are at x = -/+ sqrt(a² - b_el²) (rasp tip, cup inlet). The patch
-    spans polar angle u (from +x) and azimuth v (about x, from +y to +z). The dissertation gives
-    no angular extent; the defaults are an assumption: u 15-150 deg runs from just behind the rasp
-    focus (u = 141 deg) to past the cup focus (u = 39 deg) so that the guide roofs the cup inlet
-    (§4.3.2: the cup sits just below the guide), v 45-135 deg is the upper quarter. The
-    outer face lies on the ellipsoid; the inner face is offset inwards along the exact normal by
-    `thickness_m`.
+    spans polar angle u (from +x) and azimuth v (about x, from +y to +z). Defaults: v 0-180 deg,
+    the upper half, whose rim lies in the azimuth plane (x-y), so that the guide contains the
+    azimuth-plane ellipse that focuses the flow across (figure 4.37) and its footprint in that
+    plane is the 2 x 50 mm wide ellipse the 95 mm wide cup matches (§4.3.2: the cup's inlet lies
+    in that plane, just below the guide); u 15-141 deg runs from past the cup focus (u = 39 deg)
+    to the rasp focus (u = 141.0 deg), so the rim stays level with the rasp focus (ground
+    clearance, §4.3.2; behind it the rim would dip below the focus). The angular extent is not
+    given in the dissertation. The outer face lies on the ellipsoid; the inner face is offset
+    inwards along the exact normal by `thickness_m`.
     """
     where = "ellipsoidal_guide"
     a = _positive(where, "semi_major_axis_m", semi_major_axis_m)

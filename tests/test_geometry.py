@@ -92,9 +92,11 @@ def test_guide_lies_on_the_ellipsoid_with_uniform_thickness():
     level = (v[:, 0] / a) ** 2 + (v[:, 1] / b_az) ** 2 + (v[:, 2] / b_el) ** 2
     outer = np.abs(level - 1) < 1e-12
     assert outer.sum() == len(v) // 2  # half the vertices on the ellipsoid, half offset inwards
-    # Extent along the major axis: a cos(u) at the patch edges u = 15, 150 deg (grid hits them).
+    # Extent along the major axis: a cos(u) at the patch edges u = 15, 141 deg (grid hits them);
+    # the upper half (v 0-180 deg): the rim lies in the azimuth plane z = 0.
     assert mesh.bounds[1, 0] == pytest.approx(a * math.cos(math.radians(15)), abs=1e-12)
-    assert mesh.bounds[0, 0] == pytest.approx(a * math.cos(math.radians(150)), abs=1e-12)
+    assert mesh.bounds[0, 0] == pytest.approx(a * math.cos(math.radians(141)), abs=1e-12)
+    assert v[outer, 2].min() == pytest.approx(0.0, abs=1e-12)
     # Volume = area x thickness up to the Steiner term t·H (H <= 1/23 mm curvature: < 3 %),
     # area from a numerical surface integral of |r_u x r_v|.
     from scipy import integrate
@@ -104,8 +106,8 @@ def test_guide_lies_on_the_ellipsoid_with_uniform_thickness():
         rv = np.array([0, -b_az * np.sin(u) * np.sin(v), b_el * np.sin(u) * np.cos(v)])
         return np.linalg.norm(np.cross(ru, rv))
 
-    area, _ = integrate.dblquad(element, math.radians(45), math.radians(135),
-                                math.radians(15), math.radians(150), epsabs=1e-10)
+    area, _ = integrate.dblquad(element, 0.0, math.pi,
+                                math.radians(15), math.radians(141), epsabs=1e-10)
     outer_area = mesh.area_faces[np.all(outer[mesh.faces], axis=1)].sum()
     assert outer_area == pytest.approx(area, rel=1e-3)  # chords of 2 mm on radii >= 23 mm
     assert mesh.volume == pytest.approx(area * t, rel=0.03)
