@@ -12,6 +12,7 @@ dem:
   - -9.81
   dt_s: 2.5e-06
   restitution_mode: exact
+  blowup_overlap_ratio: 0.4
   materials:
     ysz:
       youngs_modulus_Pa: 100000000.0

@@ -13,6 +13,7 @@ dem:
   - -0.113
   dt_s: 2.0e-06
   restitution_mode: exact
+  blowup_overlap_ratio: 0.4
   materials:
     ysz:
       youngs_modulus_Pa: 100000000.0

@@ -13,6 +13,7 @@ dem:
   - -9.81
   dt_s: 3.33333333333e-06
   restitution_mode: exact
+  blowup_overlap_ratio: 0.4
   materials:
     alumina:
       youngs_modulus_Pa: 36000000.0

@@ -185,6 +185,11 @@ def collection_scenario(size: str, gravity: str, speed_rpm: int, retention: str 
         "gravity_mps2": [0.0, 0.0, -g],
         "dt_s": dem_dt_s(s, speed_rpm),
         "restitution_mode": "exact",
+        # a solver stop, not physics: the stream leaves the teeth at 9-14 m/s (free flow, ci) and
+        # meets the guide nearly head on, a Hertz peak overlap of 0.21 R at 14 m/s for the
+        # measured E at 10000 RPM (δ/R ∝ (v²/E)^0.4: 0.118 R at the 6.8 m/s tooth tip), close to
+        # the 0.25 default (the 1 g ci run, seed 0, stopped at 0.253); 0.4 as the scoop chain
+        "blowup_overlap_ratio": 0.4,
         "materials": {
             material: {"youngs_modulus_Pa": youngs_modulus_Pa(s, speed_rpm),
                        "poisson_ratio": 0.35, "density_kgm3": 3000.0},            # table 4.31
