@@ -40,6 +40,7 @@ def main() -> None:
             result = run_bench_cutter(20_000, threads, args.steps)
             print(json.dumps(result) if args.json else
                   f"cutters: {result['particles']:>7} particles  {threads} thread(s)  "
+                  f"{result['steps']} steps in {result['wall_s']:.2f} s wall  "
                   f"{result['particle_steps_per_s'] / 1e6:6.2f} M particle-steps/s wall  "
                   f"{result['particle_steps_per_cpu_s'] / 1e6:6.2f} M per CPU-s  warm-up "
                   f"{result['warmup_s']:.1f} s  touching {result['particles_touching']}",
@@ -55,6 +56,7 @@ def main() -> None:
                 print(json.dumps(result), flush=True)
                 continue
             print(f"{result['particles']:>7} particles  {threads} thread(s)  "
+                  f"{result['steps']} steps in {result['wall_s']:.2f} s wall  "
                   f"{result['particle_steps_per_s'] / 1e6:6.2f} M particle-steps/s wall  "
                   f"{result['particle_steps_per_cpu_s'] / 1e6:6.2f} M per CPU-s  "
                   f"warm-up {result['warmup_s']:.1f} s  rebuilds {result['neighbour_rebuilds']}  "
