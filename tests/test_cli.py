@@ -180,11 +180,12 @@ def test_schema_documents_every_key(kind, key, capsys):
 
 
 def test_bench_dem_json():
-    done = _twin("bench", "dem", "--particles", "500", "--steps", "5", "--json")
+    done = _twin("bench", "dem", "--particles", "500", "--steps", "5", "--mode", "tsuji", "--json")
     assert done.returncode == 0, done.stderr
     result = json.loads(done.stdout)
     assert {"particles", "threads", "steps", "wall_s", "particle_steps_per_s"} <= set(result)
     assert result["particles"] == 500 and result["steps"] == 5
+    assert result["restitution_mode"] == "tsuji"
 
 
 def test_bench_dem_missing_bed_file():

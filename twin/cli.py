@@ -81,6 +81,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--threads", type=int, default=1, help="numba threads")
     b.add_argument("--steps", type=int, default=200, help="steps timed after the warm-up")
     b.add_argument("--bed", type=Path, help="start from this configuration (.npz)")
+    b.add_argument("--mode", choices=("exact", "tsuji"), default="exact",
+                   help="restitution mode: exact (the default) or tsuji, as LIGGGHTS's hertz model")
     b.add_argument("--json", action="store_true", help="print a JSON object")
 
     add_regress_parser(sub)
@@ -204,7 +206,8 @@ def cmd_bench(args) -> int:
     if args.bed is not None and not args.bed.is_file():
         raise InputError("--bed", f"{args.bed}: no such file")
     result = run_bench(particles=args.particles, threads=args.threads, steps=args.steps,
-                       bed_file=None if args.bed is None else str(args.bed))
+                       bed_file=None if args.bed is None else str(args.bed),
+                       restitution_mode=args.mode)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
