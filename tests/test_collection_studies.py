@@ -118,29 +118,34 @@ def test_grid_cup_retains_more_than_the_plain_cup_at_enceladus_gravity(ci_runs):
 
 
 def test_at_earth_gravity_the_plain_cup_keeps_few_of_the_grains_that_enter(ci_runs):
-    # Measured (docs/dual_rasp_studies.md): at 10000 RPM the grains enter the plain cup at
-    # 6-9 m/s and rebound from its floor at e = 0.64 times their normal speed, 3-5 m/s, far above
-    # the sqrt(2 g h) = 0.85 m/s that lifts a grain out of the 37 mm deep cup at 1 g: each leaves
-    # within 20 ms. Once the flow has landed (the 1 g ci run ends 0.18 s after the stop; seed 0:
-    # 11 of 114 thrown grains still in flight) the cup holds 0 of 5, 2 of 19, 0 of 13 entered
-    # grains (bed seeds 0, 1, 2), a smaller share than at 1 % g (22 %, 14 %, 23 % of 27-36) in
-    # each seed. Asserted on seed 0: the flow has landed, grains reached the cup (else the rest
-    # says nothing), at most 2 stay (the regression floor of 2 grains) and the share kept is
-    # below that of the 1 % g run.
+    # Measured (docs/dual_rasp_studies.md, bed seeds 0, 1, 2): the half-ellipsoid guide delivers
+    # 55 / 47 / 63 grains into the plain cup at 1 g, at 3.4-7.0 m/s (seed 0); each leaves 15-50 ms
+    # later at 1.7-4.3 m/s (e = 0.64), far above the sqrt(2 g h) = 0.85 m/s that lifts a grain
+    # out of the 37 mm deep cup, and out under the guide, which sends it back towards the rasp
+    # focus (1 re-entry of 55). The cup holds 25 / 22 / 32 at 0.08-0.09 s and 1 / 3 / 4 at the
+    # end, 0.12-0.18 s after the last entry, a smaller share of the entered than at 1 % g in
+    # every seed (1.8 / 6.4 / 6.3 % against 21.0 / 19.8 / 25.9 %). Asserted on seed 0:
     run = ci_runs["dual_rasp_collection_1g"]
-    acc = run["accounting"]
-    assert acc["in_flight"] <= 0.15 * acc["mobilised"]
-    assert run["entered_particles"] >= 3
-    assert acc["collected"] <= 2
+    history = run["cup_history"]  # (t, inside, entered so far) every 2 ms
+    # the stream into the cup is over: no grain entered in the last 0.1 s of the run
+    end_s = history[-1][0]
+    assert max(e for t, _, e in history if t <= end_s - 0.1) == run["entered_particles"]
+    # the guide delivers: at least 20 grains (seeds 47-63, mean less 4 sigma = 23; the former
+    # quarter-ellipsoid patch delivered 5)
+    assert run["entered_particles"] >= 20
+    # most leave: the end count is at most a quarter of the most held at once (measured 4-14 %)
+    assert run["accounting"]["collected"] <= 0.25 * max(inside for _, inside, _ in history)
     assert run["retained_pct"] < ci_runs["dual_rasp_retention_none"]["retained_pct"]
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "the dissertation's trend (figures 4.42, 4.46) does not hold at ci size: once the 1 g flow "
-    "has landed the plain cup holds 0 of 114 thrown grains at seed 0 (5 entered at 6-9 m/s and "
-    "bounced out; seeds 1, 2: 2 of 232, 0 of 187), while the 1 % g run ends with its flow in "
-    "suspension and 6 of 722 grains in transit through the cup (0.83 %; seeds 1, 2: 0.66 %, "
-    "0.96 %): docs/dual_rasp_studies.md. strict: a pass means the docs must be updated"))
+    "the dissertation's trend (figures 4.42, 4.46) does not hold at ci size, with the guide of "
+    "§4.3.2 either: the 1 g cup holds 1 of 188 thrown grains at seed 0 (55 entered at 3.4-7.0 m/s "
+    "and bounced out; seeds 1, 2: 1.6 %, 1.7 %) while the 1 % g run ends with its flow in "
+    "suspension and 25 of 699 grains in the cup (3.6 %; seeds 1, 2: 2.7 %, 3.4 %), in transit: "
+    "in a seed-0 run of the same set-up all 21 inside moved at 0.18-0.39 m/s, above the 0.09 m/s "
+    "that lifts a grain out: docs/dual_rasp_studies.md. "
+    "strict: a pass means the docs must be updated"))
 def test_earth_collection_exceeds_enceladus_collection_without_retention_features(ci_runs):
     # §4.3.2: at 1 g the grains settle in the cup; at 1 % g they bounce out of the plain cup.
     # The trend counts only if it is resolved: Earth above Enceladus by more than one grain of
