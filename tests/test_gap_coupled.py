@@ -108,8 +108,10 @@ def test_nominal_conditions_take_the_regress_baseline_seeds(tmp_path):
     assert loss_sigma == pytest.approx(expected, rel=1e-12)
     grain_g = 1e3 * 3000.0 * 4 / 3 * math.pi * 0.0012**3  # bed grain of the ci chain
     assert mass == pytest.approx(statistics.fmean(grains) * grain_g, rel=1e-12)
-    assert mass_sigma == pytest.approx(statistics.stdev(grains) * grain_g * math.sqrt(1 + 1 / n),
-                                       rel=1e-12)
+    # the sample's mass has no pool: its floor is one grain (the re-measured baseline's samples,
+    # 22/22/23 grains, scatter less than that)
+    assert mass_sigma == pytest.approx(
+        max(statistics.stdev(grains) * math.sqrt(1 + 1 / n), 1.0) * grain_g, rel=1e-12)
 
 
 def test_changed_conditions_run_the_study_over_seeds(tmp_path):
