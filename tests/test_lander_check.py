@@ -256,3 +256,13 @@ def test_steep_slope_violates_the_slide_margin_not_the_friction(tmp_path):
     # yet the lander stands: the other pads hold it (measured 6e-8 m/s; 1e-6 m/s is a creep of
     # 0.1 um over the 0.1 s)
     assert np.abs(arrays["joint_qvel"][:, :3]).max() < 1e-6
+
+
+def test_run_makes_its_output_folder_before_stepping(tmp_path):
+    # run_case and other callers pass folders that do not exist yet: the outputs must land
+    # there, not fail after the whole run (a study run lost 40 CPU-min that way)
+    raw = {"model": {"file": "models/lander3/scene_dual_rasp.xml"}, "duration_s": 0.004}
+    out = tmp_path / "not" / "there"
+    TwinRun(load(TwinConfig, raw, "twin"), None).run(out)
+    assert (out / "timeseries.npz").is_file()
+

@@ -148,6 +148,8 @@ class TwinRun:
         With a ``twin.checkpoint.Checkpointer`` the run resumes from its last checkpoint (bit
         for bit: MuJoCo integration state, DEM checkpoint, recorded rows) and polls it every step.
         """
+        if out_dir is not None:  # made before stepping, so a long run cannot fail at its end
+            Path(out_dir).mkdir(parents=True, exist_ok=True)
         m, d = self.model, self.data
         n_steps = int(round(self.duration_s / m.opt.timestep))
         every = self.config.coupling.record_every
