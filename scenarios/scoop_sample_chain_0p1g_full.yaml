@@ -217,7 +217,7 @@ twin:
     name: deploy
     joint: shoulder_pitch_joint
     angle_deg: 0.368
-    rate_degps: 0.67
+    rate_degps: 0.669090909
     ramp_s: 0.2
   - type: rotate
     name: scooping

@@ -120,6 +120,30 @@ def test_working_pose_keeps_the_scoop_pose_of_home():
     assert work[2][0] - data.site("scoop_site").xpos[0] == pytest.approx(-0.0439, abs=5e-5)
 
 
+def test_deploy_lowers_the_scoop_at_the_linear_speed_of_table_4_38():
+    # The deploy's rate is derived from its angle (studies.DEPLOY_DEG / DEPLOY_S): every
+    # generated chain's deploy cruises for DEPLOY_S (to the printed 9 digits of the rate), and on
+    # the MJCF kinematics of the working pose that angle lowers the pre-tilted scoop site by
+    # 5.39 mm (measured), i.e. at 9.8 mm/s: table 4.38's 10 mm/s within 3 % (the lever is not
+    # horizontal: the site also moves 2.2 mm along x). A pose change that keeps the old angle,
+    # or a literal rate left behind, fails here.
+    import mujoco
+
+    for file, (template, arguments) in studies.GENERATED.items():
+        deploy = next(m for m in template(*arguments)["twin"]["motions"]
+                      if m["name"] == "deploy")
+        assert deploy["angle_deg"] / deploy["rate_degps"] == pytest.approx(
+            studies.DEPLOY_S, rel=1e-8), file
+    model, data = studies.scoop_work_pose()
+    data.qpos[model.joint("scoop_wrist_joint").qposadr[0]] += math.radians(studies.PRE_TILT_DEG)
+    mujoco.mj_kinematics(model, data)
+    z0 = data.site("scoop_site").xpos[2]
+    data.qpos[model.joint("shoulder_pitch_joint").qposadr[0]] += math.radians(studies.DEPLOY_DEG)
+    mujoco.mj_kinematics(model, data)
+    speed_mps = (z0 - data.site("scoop_site").xpos[2]) / studies.DEPLOY_S
+    assert speed_mps == pytest.approx(0.010, rel=0.03)
+
+
 @pytest.mark.parametrize("size", ["ci", "study"])
 @pytest.mark.parametrize("gravity", list(studies.SCOOP_GRAVITIES))
 def test_chain_keeps_reach_margin_and_its_path(gravity, size):
@@ -136,3 +160,4 @@ def test_chain_keeps_reach_margin_and_its_path(gravity, size):
     assert min(margin["sigma_min"].values()) >= studies.REACH_MARGIN_M_PER_RAD, margin
     low, high = margin["site_min_m"], margin["site_max_m"]
     assert low[0] >= 0.70 and high[0] <= 0.91 and low[2] >= -0.01 and high[2] <= 0.12, (low, high)
+

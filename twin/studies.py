@@ -180,6 +180,11 @@ PRE_TILT_DEG = 8.5
 DEPLOY_DEG = 0.368
 """Shoulder pitch that lowers the scoop 5.5 mm (on the 0.855 m lever of the working pose): the
 lowest point of the scooping arc lies ~4.5 mm under the bed surface."""
+DEPLOY_S = 0.55
+"""Cruise time of the deploy (its 0.2 s ramps come on top): the 5.5 mm at table 4.38's 10 mm/s
+of the linear moves (the scoop site drops 5.39 mm, measured on the MJCF kinematics), as in the
+home-pose chain (0.35° at 0.637 °/s). The rate is derived,
+``DEPLOY_DEG / DEPLOY_S``, so a pose that changes the angle keeps the chain's timing."""
 
 
 ASCEND_M = 0.040
@@ -408,7 +413,8 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
         {"type": "rotate", "name": "pre_tilt", "joint": "scoop_wrist_joint",
          "angle_deg": PRE_TILT_DEG, "rate_degps": 10.0, "ramp_s": 0.3},
         {"type": "rotate", "name": "deploy", "joint": "shoulder_pitch_joint",
-         "angle_deg": DEPLOY_DEG, "rate_degps": 0.67, "ramp_s": 0.2},
+         "angle_deg": DEPLOY_DEG,
+         "rate_degps": round(DEPLOY_DEG / DEPLOY_S, 9), "ramp_s": 0.2},
         {"type": "rotate", "name": "scooping", "joint": "scoop_wrist_joint", "angle_deg": -17.0,
          "rate_degps": 2.5},
         *group("ascend", (asc_p, asc_e, asc_w)),
