@@ -44,6 +44,10 @@ the instrument chamber at the end), ``lost`` (a sample grain elsewhere, not in f
 in contact). Loss of a phase = sample grains that left the scoop in that phase and were not
 delivered, over the sample; total loss = sample not in the scoop and not delivered at the end.
 Collection = sample mass over the mass the scoop's cavity holds when full (packing 0.58).
+A sample still in the scoop at the end is neither lost nor delivered (``retained_pct``): at ci
+size the cavity is 2.92 grains wide and on some beds a three-grain arch across the mouth holds
+the whole sample through the deposit, at any g (docs/studies.md), so read ``delivered_pct``
+beside ``total_loss_pct``.
 """
 
 from __future__ import annotations
