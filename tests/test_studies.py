@@ -1,7 +1,9 @@
 """Scoop sample chain (§4.4): the disturbances of the three library chains, the working pose, the
-reach margin and path of every chain on IBARM's kinematics per size, and the chain figures of a
-recorded run directory (:func:`twin.studies.run_dir_figures`) on a synthetic run."""
+reach margin and path of every chain on IBARM's kinematics per size, the deploy's timing, the
+chain figures of a recorded run directory (:func:`twin.studies.run_dir_figures`) on a synthetic
+run, and the three-grain arch that holds a ci sample in the scoop through the deposit."""
 
+import inspect
 import json
 import math
 
@@ -161,3 +163,64 @@ def test_chain_keeps_reach_margin_and_its_path(gravity, size):
     low, high = margin["site_min_m"], margin["site_max_m"]
     assert low[0] >= 0.70 and high[0] <= 0.91 and low[2] >= -0.01 and high[2] <= 0.12, (low, high)
 
+
+
+def _pour_lattice(middle_behind: bool, gravity_mps2: float) -> tuple[int, int]:
+    """(grains left in the cavity, grains) after the chain's deposit tilt of a ci lattice in the
+    scoop alone: 7 rows of three on the floor from the lip back, two grains against the side
+    walls and the third between them, touching both, behind (towards the back wall) or ahead of
+    them; scoop from −8.1° (mouth up) to +31.9° at 5 °/s, 1 s at rest before and after."""
+    from dem.geometry import curved_scoop
+    from dem.simulation import Simulation
+
+    size = studies.SCOOP_SIZES["ci"]
+    r = size.radius_m
+    shape = inspect.signature(curved_scoop).parameters
+    y = shape["width_m"].default / 2 - shape["wall_thickness_m"].default - r   # 2.3 mm
+    rc = shape["bottom_radius_m"].default - shape["wall_thickness_m"].default - r
+    pitch = 2 * r * (1 - 1e-4) / rc                          # rows touching along the arc
+    out_of_line = math.sqrt((2 * r) ** 2 - y**2) * (1 - 1e-4) / rc * (1 if middle_behind else -1)
+    arcs = [(math.radians(-5.06) + k * pitch + da, yy) for k in range(7)
+            for da, yy in ((0.0, -y), (0.0, y), (out_of_line, 0.0))]
+    origin = np.array([0.0, 0.0, 0.2])
+
+    def turn(angle):  # the scoop's pitch about its wrist axis (+y): mouth (+x) down for > 0
+        c, s = math.cos(angle), math.sin(angle)
+        return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]), [math.cos(angle / 2), 0,
+                                                              math.sin(angle / 2), 0]
+
+    start, end, rate = math.radians(-8.1), math.radians(31.9), math.radians(5.0)
+    rot, quat = turn(start)
+    points = [origin + rot @ [-rc * math.sin(a), yy, -rc * math.cos(a)] for a, yy in arcs]
+    sim = Simulation.from_dict({
+        "gravity_mps2": [0.0, 0.0, -gravity_mps2], "dt_s": size.dem_dt_s,
+        "materials": studies._materials(size), "pairs": studies._pairs(),
+        "particles": {"explicit": [{"material": "particle", "radius_m": r,
+                                    "position_m": [float(v) for v in p]} for p in points]}})
+    mesh = curved_scoop()
+    sim.add_mesh("scoop", mesh.vertices, mesh.faces, "al6061")
+    sim.set_mesh_motion("scoop", origin, quat, np.zeros(3), np.zeros(3))
+    sim.step(int(round(1.0 / sim.dt_s)))
+    n = int(round((end - start) / rate / sim.dt_s))
+    sim.set_mesh_motion("scoop", origin, quat, np.zeros(3), [0.0, rate, 0.0])
+    sim.step(n)
+    rot, quat = turn(start + n * sim.dt_s * rate)
+    sim.set_mesh_motion("scoop", origin, quat, np.zeros(3), np.zeros(3))
+    sim.step(int(round(1.0 / sim.dt_s)))
+    box = (np.array(studies.SCOOP_CAVITY_MIN_M), np.array(studies.SCOOP_CAVITY_MAX_M))
+    inside = studies.in_box(sim.state.position_m, origin, quat, box)
+    return int(inside.sum()), len(points)
+
+
+@pytest.mark.parametrize("middle_behind, gravity_mps2", [(True, 0.981), (True, 9.81),
+                                                         (False, 0.981)])
+def test_three_ci_grains_abreast_arch_across_the_mouth(middle_behind, gravity_mps2):
+    # docs/studies.md, "The 0.1 g deposit that keeps the sample": the cavity is 7.0 mm wide,
+    # 2.92 ci grain diameters, so three grains abreast do not fit and the middle one sits 0.69
+    # mm out of line. Behind the two wall grains it is a wedge that the grains behind it push
+    # between them, onto the side walls, whose friction then holds the whole sample through the
+    # deposit tilt, at 0.1 g and at 1 g alike (the arch the chain formed on bed seeds 3 and 4);
+    # ahead of them the sample rolls out (as on the delivering beds). Measured: 21 of 21 kept
+    # at both gravities, 0 of 21 (0 also at 9.81 m/s²); all-or-nothing, so no tolerance.
+    kept, total = _pour_lattice(middle_behind, gravity_mps2)
+    assert kept == (total if middle_behind else 0), (kept, total)
