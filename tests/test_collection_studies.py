@@ -1,6 +1,6 @@
 """Dual-Rasp collection studies (§4.3.2): generated library, sizes, cup cavity, ray casting, the
-free-flow shell crossings and guide shares, and the ci-size trends (accounting, grid cup vs plain
-cup at 1 % g, the plain cup at 1 g, Earth vs Enceladus).
+free-flow shell crossings and guide shares, the retention rule, and the ci-size trends
+(accounting, grid cup vs plain cup at 1 % g, the plain cup at 1 g, Earth vs Enceladus).
 
 The trend tests run the three ``CI_STUDIES`` (seed 0, two at a time; about 4.5 CPU-minutes, the
 1 g run 2.5 of them), the same runs ``twin regress`` makes.
@@ -82,6 +82,37 @@ def test_cup_cavity_is_the_semi_ellipse_of_table_4_34():
     assert cs.cup_cavity(points).tolist() == [True, True, False, True, False, False, False]
 
 
+def test_a_grain_is_retained_below_the_energy_that_lifts_it_over_the_inlet_rim():
+    # The cup of the model: inlet inclined 40° (table 4.33), its flat wall down, so "up" in the
+    # cup frame is (0, sin 40°, cos 40°) and the lowest rim points are the corners (±46.5, 1,
+    # 37) mm: h_rim = 1 mm sin 40° + 37 mm cos 40° = 28.99 mm. A grain of r = 0.6 mm in the
+    # lowest corner of the cavity, (0, 1.6, 1.6) mm, lies Δh = h_rim - 1.6 mm (sin + cos) below
+    # it; it cannot leave while ½ v² + ⅕ r² ω² < g Δh.
+    up = np.array([0.0, math.sin(math.radians(40.0)), math.cos(math.radians(40.0))])
+    h_rim = 0.001 * up[1] + 0.037 * up[2]
+    assert float((cs.INLET_RIM_M @ up).min()) == pytest.approx(h_rim, abs=1e-9)
+    r = 0.0006
+    corner = np.array([0.0, 0.0016, 0.0016])
+    rise = h_rim - corner @ up
+    high = np.array([0.0, 0.055, 0.030])  # near the apex, 29 mm above the lowest rim point
+    for g in (9.81, 0.113):  # the same rule at both gravities, velocities scaled by sqrt(g)
+        lift = math.sqrt(2.0 * g * rise)
+        spin = math.sqrt(g * rise / 0.2) / r  # spin energy ⅕ r² ω² = g Δh
+        v = np.zeros((7, 3))
+        w = np.zeros((7, 3))
+        v[1, 0], v[2, 2], v[3, 1] = 0.99 * lift, 1.01 * lift, -1.01 * lift  # any direction
+        w[4, 0], w[5, 2] = 0.99 * spin, 1.01 * spin
+        # both halves of the energy: each alone holds, together they exceed g Δh (0.6 + 0.6)
+        v[6, 0], w[6, 1] = math.sqrt(0.6) * lift, math.sqrt(0.6) * spin
+        local = np.tile(corner, (7, 1))
+        kept = cs.cannot_leave(local, v, w, np.full(7, r), up, g)
+        assert kept.tolist() == [True, True, False, False, True, False, False], g
+        # above the lowest rim point nothing holds a grain, even at rest; at zero g nothing does
+        rest, radius = np.zeros((1, 3)), np.array([r])
+        assert not cs.cannot_leave(high[None], rest, rest, radius, up, g)[0]
+        assert not cs.cannot_leave(corner[None], rest, rest, radius, up, 0.0)[0]
+
+
 def test_ray_hits_distance_to_a_triangle():
     # Unit right triangle in the plane z = 1, rays from (-0.5, 0.1, 0): at 45° in x-z it hits
     # (0.5, 0.1, 1) at √2, towards (0.2, 0.1, 1) at √1.49; straight up (lands at x = -0.5) and
@@ -104,47 +135,59 @@ def test_every_particle_accounted(ci_runs):
         assert acc["collected"] + acc["in_flight"] + acc["lost"] + acc["in_bed"] == acc["total"]
         assert acc["classified_once"] == acc["total"] == r["n_particles"], name
         assert acc["out_of_domain"] <= acc["lost"], name
+        # the grains in the cup are the retained (collected) and those in transit (in flight)
+        assert acc["in_cup"] == acc["collected"] + acc["in_transit"], name
+        assert acc["in_transit"] <= acc["in_flight"], name
         assert acc["mobilised"] > 50, name  # the cutters threw grains
         assert r["entered_particles"] >= max(acc["collected"], 1), name  # some reached the cup
 
 
-def test_grid_cup_retains_more_than_the_plain_cup_at_enceladus_gravity(ci_runs):
-    # §4.3.2: the grid retains ~2.3 x the plain cup's share (+130 %). Retention = grains still in
-    # the cup at the end over those that entered it. At ci size tens of grains enter, so a grain
-    # is worth a few %: demand only the order, not the size of the gain.
-    grid = ci_runs["dual_rasp_retention_grid"]["retained_pct"]
-    plain = ci_runs["dual_rasp_retention_none"]["retained_pct"]
-    assert grid > plain
+def test_grid_cup_holds_more_than_the_plain_cup_at_enceladus_gravity(ci_runs):
+    # §4.3.2: the grid retains ~2.3 x the plain cup's share (+130 %). At the ci end (0.55 s, the
+    # flow in suspension) no grain in either cup is retained yet by cannot_leave (bed seeds 0-2:
+    # 0 of 25 / 21 / 28 in the plain cup, 0 of 33 / 38 / 25 in the grid), which bounds what a
+    # cup keeps from below (a seed-0 plain cup run on to 12 s keeps 14 grains, all retained from
+    # 6.1 s: docs/dual_rasp_studies.md). So the cups are compared as the ci run can compare them,
+    # by the share of the entered grains each holds at the same instant (held %, in transit
+    # included). At ci size tens of grains enter, so a grain is worth a few %: demand only the
+    # order, not the size of the gain.
+    grid, plain = (ci_runs[f"dual_rasp_retention_{cup}"] for cup in ("grid", "none"))
+    assert grid["held_pct"] > plain["held_pct"]
+    # and the retained grains are a part of the held ones in both cups (the rule's bound)
+    for run in (grid, plain):
+        assert run["retained_pct"] <= run["held_pct"]
 
 
 def test_at_earth_gravity_the_plain_cup_keeps_few_of_the_grains_that_enter(ci_runs):
     # Measured (docs/dual_rasp_studies.md, bed seeds 0, 1, 2): the half-ellipsoid guide delivers
     # 55 / 47 / 63 grains into the plain cup at 1 g, at 3.4-7.0 m/s (seed 0); each leaves 15-50 ms
-    # later at 1.7-4.3 m/s (e = 0.64), far above the sqrt(2 g h) = 0.85 m/s that lifts a grain
-    # out of the 37 mm deep cup, and out under the guide, which sends it back towards the rasp
-    # focus (1 re-entry of 55). The cup holds 25 / 22 / 32 at 0.08-0.09 s and 1 / 3 / 4 at the
-    # end, 0.12-0.18 s after the last entry, a smaller share of the entered than at 1 % g in
-    # every seed (1.8 / 6.4 / 6.3 % against 21.0 / 19.8 / 25.9 %). Asserted on seed 0:
+    # later at 1.7-4.3 m/s (e = 0.64), far above the sqrt(2 g Δh) = 0.74 m/s that lifts a grain
+    # from the lowest corner over the lowest inlet rim point (27.6 mm higher: the inlet is
+    # inclined 40°), and out under the guide, which sends it back towards the rasp focus (1
+    # re-entry of 55). The cup holds 25 / 22 / 32 at 0.08-0.09 s and 1 / 3 / 4 at the end,
+    # 0.12-0.18 s after the last entry, none of them retained yet (a seed-0 run on to 0.8 s keeps
+    # 2), a smaller share of the entered than at 1 % g in every seed (held 1.8 / 6.4 / 6.3 %
+    # against 21.0 / 19.8 / 25.9 %). Asserted on seed 0:
     run = ci_runs["dual_rasp_collection_1g"]
-    history = run["cup_history"]  # (t, inside, entered so far) every 2 ms
+    history = run["cup_history"]  # (t, inside, entered so far, retained) every 2 ms
     # the stream into the cup is over: no grain entered in the last 0.1 s of the run
     end_s = history[-1][0]
-    assert max(e for t, _, e in history if t <= end_s - 0.1) == run["entered_particles"]
+    assert max(e for t, _, e, _ in history if t <= end_s - 0.1) == run["entered_particles"]
     # the guide delivers: at least 20 grains (seeds 47-63, mean less 4 sigma = 23; the former
     # quarter-ellipsoid patch delivered 5)
     assert run["entered_particles"] >= 20
     # most leave: the end count is at most a quarter of the most held at once (measured 4-14 %)
-    assert run["accounting"]["collected"] <= 0.25 * max(inside for _, inside, _ in history)
-    assert run["retained_pct"] < ci_runs["dual_rasp_retention_none"]["retained_pct"]
+    assert run["accounting"]["in_cup"] <= 0.25 * max(inside for _, inside, _, _ in history)
+    assert run["held_pct"] < ci_runs["dual_rasp_retention_none"]["held_pct"]
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "the dissertation's trend (figures 4.42, 4.46) does not hold at ci size, with the guide of "
-    "§4.3.2 either: the 1 g cup holds 1 of 188 thrown grains at seed 0 (55 entered at 3.4-7.0 m/s "
-    "and bounced out; seeds 1, 2: 1.6 %, 1.7 %) while the 1 % g run ends with its flow in "
-    "suspension and 25 of 699 grains in the cup (3.6 %; seeds 1, 2: 2.7 %, 3.4 %), in transit: "
-    "in a seed-0 run of the same set-up all 21 inside moved at 0.18-0.39 m/s, above the 0.09 m/s "
-    "that lifts a grain out: docs/dual_rasp_studies.md. "
+    "the dissertation's trend (figures 4.42, 4.46) is not measured: with the collection counted "
+    "as the grains the cup keeps (cannot_leave, one rule at both gravities), the ci ends hold no "
+    "retained grain at either gravity (bed seeds 0-2: 1 g 0 of 188 / 182 / 240 thrown, with 1 / "
+    "3 / 4 in transit; 1 % g 0 of 699 / 766 / 830, 25 / 21 / 28 in transit); run on until the cup "
+    "is steady (seed 0), the 1 g cup keeps 2 of 192 thrown (1.04 %) and the 1 % g cup 14 of 708 "
+    "(1.98 %): Earth is below Enceladus at steady state too: docs/dual_rasp_studies.md. "
     "strict: a pass means the docs must be updated"))
 def test_earth_collection_exceeds_enceladus_collection_without_retention_features(ci_runs):
     # §4.3.2: at 1 g the grains settle in the cup; at 1 % g they bounce out of the plain cup.

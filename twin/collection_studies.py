@@ -26,19 +26,26 @@ tooth tip), and the time step grows as 1/RPM (the tooth turns the same angle per
 The cup interior is the cavity of ``dem.geometry.collection_cup`` (semi-ellipse, table 4.34).
 Measured per grain (:class:`CupTracker`, every :data:`TRACK_EVERY` MuJoCo steps):
 
-* *collected*: centre inside the cup cavity at the end; *collection* = collected / mobilised %,
-  mobilised = thrown: the centre rose more than a diameter above the initial bed top (table
-  4.36 relates the collected mass to the material the cutters remove; twin.twin_run's
-  "moved a diameter" would also count the grains slumping at the free edges of the small bed);
+* *in the cup*: centre inside the cup cavity; *retained* (:func:`cannot_leave`): in the cup with
+  a kinetic energy in the cup's frame (translation and spin) below what lifts it to the lowest
+  point of the inlet rim against the run's gravity, ½ v² + ⅕ r² ω² < |g| Δh, Δh the height of
+  that point above the grain's centre along gravity (the same rule at every gravity; a grain
+  above the lowest rim point is never retained): an isolated grain in a cup at rest cannot
+  leave, whatever it hits, since contacts only dissipate energy;
+* *collected*: retained at the end; *collection* = collected / mobilised %, mobilised = thrown:
+  the centre rose more than a diameter above the initial bed top (table 4.36 relates the
+  collected mass to the material the cutters remove; twin.twin_run's "moved a diameter" would
+  also count the grains slumping at the free edges of the small bed); the grains in the cup
+  but not retained are *in transit* and count with the in-flight grains;
 * *entered*: inside the cavity at any tracked instant; *retention* = collected-and-entered /
-  entered %. The cutters stop (``spin_s``) before the end (``duration_s``): at 1 g the flow has
-  landed by then, so retention is what stays, without an added disturbance; at 1 % g the flow
-  lasts seconds and the ci and study ends are snapshots of a flow partly in suspension (grains
-  in the cup then may be in transit: docs/dual_rasp_studies.md);
+  entered %; *held* = in-the-cup-and-entered / entered % (the former retention, a count of the
+  grains passing through as well). The cutters stop (``spin_s``) before the end
+  (``duration_s``): at 1 g the flow has landed by then; at 1 % g the flow lasts seconds and the
+  grains in the cup at the ci and study ends are mostly in transit (docs/dual_rasp_studies.md);
 * accounting at the end: every grain is exactly one of collected, in flight (mobilised, no
-  contact, not in the cup), lost (left the domain, or mobilised and resting outside the cup) or
-  in bed (never mobilised; a loose 1 % g bed has contact-free grains too);
-  ``classified_once`` counts the grains in exactly one class (must equal the total).
+  contact, not in the cup; or in transit in the cup), lost (left the domain, or mobilised and
+  resting outside the cup) or in bed (never mobilised; a loose 1 % g bed has contact-free grains
+  too); ``classified_once`` counts the grains in exactly one class (must equal the total).
 
 Free flow (:func:`free_flow_figures`): each mobilised grain counts once, in flight as it first
 leaves the control shell of :data:`CROSSING_RADIUS_M` around the rasp focus (the tooth-tip gap,
@@ -321,21 +328,69 @@ def cup_cavity(local_m: np.ndarray) -> np.ndarray:
             & ((x / a_in) ** 2 + ((y - t) / b_in) ** 2 <= 1.0))
 
 
+def inlet_rim_m(n_points: int = 721) -> np.ndarray:
+    """Points (cup frame, ``[n_points, 3]`` m) on the edge of the cup's inlet opening (the
+    cavity's top face, z = height): the inner semi-elliptical arc, whose ends are the corners of
+    its straight edge along the flat wall (a straight edge is lowest at one of its ends)."""
+    t = CUP["wall_thickness_m"]
+    a_in, b_in = CUP["width_m"] / 2 - t, CUP["length_m"] - 2 * t
+    angle = np.linspace(0.0, math.pi, n_points)
+    return np.stack([a_in * np.cos(angle), t + b_in * np.sin(angle),
+                     np.full(n_points, CUP["height_m"])], axis=1)
+
+
+INLET_RIM_M = inlet_rim_m()
+"""The inlet rim of :func:`inlet_rim_m`, sampled every 0.25° (its lowest point is found to
+0.1 µm)."""
+
+
+def cannot_leave(local_m: np.ndarray, velocity_mps: np.ndarray,
+                 angular_velocity_radps: np.ndarray, radius_m: np.ndarray,
+                 up_local: np.ndarray, gravity_mps2: float) -> np.ndarray:
+    """Mask of grains in the cup that cannot leave it: mechanical energy per mass below that of
+    a grain at rest at the lowest point of the inlet rim.
+
+    ½ |v|² + ⅕ r² |ω|² < |g| (h_rim − h), with v, ω the grain's velocity and spin relative to
+    the cup, h its centre's height and h_rim the lowest rim point's (:data:`INLET_RIM_M`), both
+    along `up_local` (against gravity). Leaving takes the centre over the rim, and contacts
+    with the cup and settled grains only dissipate (friction turns spin into translation: a
+    spinning grain lands and rolls off), so such a grain stays unless a faster one strikes it
+    or the cup accelerates. A grain at or above the lowest rim point is never retained. At
+    zero gravity nothing is.
+
+    Args:
+        local_m: grain centres in the cup frame ``[n, 3]`` (m).
+        velocity_mps, angular_velocity_radps: relative to the cup ``[n, 3]`` (any frame).
+        radius_m: ``[n]``.
+        up_local: unit vector against gravity in the cup frame ``[3]``.
+        gravity_mps2: |g|.
+    """
+    rise_m = float((INLET_RIM_M @ up_local).min()) - local_m @ up_local
+    energy = 0.5 * np.einsum("ij,ij->i", velocity_mps, velocity_mps) + 0.2 * radius_m**2 * (
+        np.einsum("ij,ij->i", angular_velocity_radps, angular_velocity_radps))
+    return (rise_m > 0.0) & (energy < gravity_mps2 * rise_m)
+
+
 class GrainTracker:
     """Wraps ``Coupler.step`` of a ``TwinRun`` to update, every :data:`TRACK_EVERY` MuJoCo
     steps, each grain's highest centre (``max_z_m``) and, with a cup, which grains are inside
-    its cavity (``inside`` now, ``entered`` at any check)."""
+    its cavity (``inside`` now, ``entered`` at any check) and which of those cannot leave it
+    (``retained`` now, :func:`cannot_leave` against the run's gravity)."""
 
     def __init__(self, run):
         self.run = run
         names = run.coupler.mesh_names
         self.mesh = names.index("cup") if "cup" in names else None
         state = run.sim.state
+        gravity = np.asarray(run.sim.config.gravity_mps2, float)
+        self.gravity_mps2 = float(np.linalg.norm(gravity))
+        self.up = -gravity / max(self.gravity_mps2, 1e-300)
         self.start_position_m = state.position_m.copy()
         self.max_z_m = state.position_m[:, 2].copy()
         self.entered = np.zeros(state.n, bool)
         self.inside = np.zeros(state.n, bool)
-        self.history: list[tuple[float, int, int]] = []  # (t, inside, entered so far)
+        self.retained = np.zeros(state.n, bool)
+        self.history: list[tuple[float, int, int, int]] = []  # (t, inside, entered, retained)
         self._steps = 0
         self._step = run.coupler.step
         run.coupler.step = self.step
@@ -350,18 +405,30 @@ class GrainTracker:
         """Refresh the tracked quantities from the current particle and cup poses."""
         import mujoco
 
-        position_m = self.run.sim.state.position_m
+        state = self.run.sim.state
+        position_m = state.position_m
         np.maximum(self.max_z_m, position_m[:, 2], out=self.max_z_m)
         if self.mesh is None:
             return
-        position, quaternion, _, _ = self.run.coupler.frames()
+        position, quaternion, velocity, omega = self.run.coupler.frames()
+        origin = position[self.mesh]
         rotation = np.zeros(9)
         mujoco.mju_quat2Mat(rotation, quaternion[self.mesh])
-        local = (position_m - position[self.mesh]) @ rotation.reshape(3, 3)
+        rotation = rotation.reshape(3, 3)
+        local = (position_m - origin) @ rotation
         self.inside = cup_cavity(local)
         self.entered |= self.inside
+        # the grains inside, in the cup's frame of motion
+        i = np.flatnonzero(self.inside)
+        relative = state.velocity_mps[i] - velocity[self.mesh] - np.cross(
+            omega[self.mesh], position_m[i] - origin)
+        self.retained = np.zeros(state.n, bool)
+        self.retained[i] = cannot_leave(local[i], relative,
+                                        state.angular_velocity_radps[i] - omega[self.mesh],
+                                        state.radius_m[i], rotation.T @ self.up,
+                                        self.gravity_mps2)
         self.history.append((round(float(self.run.data.time), 6), int(self.inside.sum()),
-                             int(self.entered.sum())))
+                             int(self.entered.sum()), int(self.retained.sum())))
 
     def mobilised(self) -> np.ndarray:
         """Grains thrown: their centre rose more than a diameter above the initial bed top
@@ -371,20 +438,23 @@ class GrainTracker:
 
 
 def accounting(run, tracker: GrainTracker) -> dict[str, int]:
-    """Every grain in exactly one class at the end (module docstring): counts per class."""
+    """Every grain in exactly one class at the end (module docstring): counts per class, and
+    the grains in the cup (``in_cup``) of which ``in_transit`` are not retained."""
     from dem.status import IN_FLIGHT, OUT_OF_DOMAIN
 
     state = run.sim.state
-    inside = tracker.inside
+    inside, collected = tracker.inside, tracker.retained
+    transit = inside & ~collected
     moved = tracker.mobilised()
     out = (state.status == OUT_OF_DOMAIN) & ~inside
-    flying = (state.status == IN_FLIGHT) & moved & ~inside & ~out
+    flying = ((state.status == IN_FLIGHT) & moved & ~inside & ~out) | transit
     lost = out | (moved & ~flying & ~inside)
     in_bed = ~moved & ~inside & ~out
-    classes = np.stack([inside, flying, lost, in_bed])
-    return {"collected": int(inside.sum()), "in_flight": int(flying.sum()),
+    classes = np.stack([collected, flying, lost, in_bed])
+    return {"collected": int(collected.sum()), "in_flight": int(flying.sum()),
             "lost": int(lost.sum()), "in_bed": int(in_bed.sum()), "total": int(state.n),
             "mobilised": int(moved.sum()), "out_of_domain": int(out.sum()),
+            "in_cup": int(inside.sum()), "in_transit": int(transit.sum()),
             "classified_once": int((classes.sum(axis=0) == 1).sum())}
 
 
@@ -404,13 +474,15 @@ def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None) -> dic
         return {**results, **free_flow_figures(run, tracker)}
     counts = accounting(run, tracker)
     entered = int(tracker.entered.sum())
-    kept = int((tracker.entered & tracker.inside).sum())
+    kept = int((tracker.entered & tracker.retained).sum())
+    held = int((tracker.entered & tracker.inside).sum())
     figures = {
         "accounting": counts,
         "entered_particles": entered,
         "collection_pct": round(100.0 * counts["collected"] / max(counts["mobilised"], 1), 4),
         "entered_pct": round(100.0 * entered / max(counts["mobilised"], 1), 4),
         "retained_pct": round(100.0 * kept / max(entered, 1), 4),
+        "held_pct": round(100.0 * held / max(entered, 1), 4),
         "cup_history": tracker.history,
     }
     return {**results, **figures}
@@ -633,6 +705,7 @@ def regression_figures(results: dict) -> dict[str, float]:
     ``sample_particles`` whose size sets the tolerance floor)."""
     return {"collection_pct": results["collection_pct"],
             "retained_pct": results["retained_pct"],
+            "held_pct": results["held_pct"],
             "entered_pct": results["entered_pct"],
             "sample_particles": float(results["entered_particles"])}
 
@@ -648,11 +721,13 @@ def pooled(runs: list[dict]) -> dict:
     """Figures of one case over several seeds: grain counts summed, percentages of the sums."""
     acc = {k: sum(r["accounting"][k] for r in runs) for k in runs[0]["accounting"]}
     entered = sum(r["entered_particles"] for r in runs)
-    kept = sum(round(r["retained_pct"] * r["entered_particles"] / 100.0) for r in runs)
+    kept, held = (sum(round(r[key] * r["entered_particles"] / 100.0) for r in runs)
+                  for key in ("retained_pct", "held_pct"))
     return {"seeds": len(runs), "accounting": acc, "entered_particles": entered,
             "collection_pct": round(100.0 * acc["collected"] / max(acc["mobilised"], 1), 3),
             "entered_pct": round(100.0 * entered / max(acc["mobilised"], 1), 3),
             "retained_pct": round(100.0 * kept / max(entered, 1), 3),
+            "held_pct": round(100.0 * held / max(entered, 1), 3),
             "per_seed_collection_pct": [r["collection_pct"] for r in runs],
             "per_seed_retained_pct": [r["retained_pct"] for r in runs]}
 
@@ -686,9 +761,11 @@ def report(size: str, out_dir: Path, seeds: int = 1, studies=tuple(CASES)) -> di
             print(f"{study} {label}: {wall:.0f} s", flush=True)
             (out_dir / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     if "retention" in results:
-        base = results["retention"]["none"]["retained_pct"]
+        none = results["retention"]["none"]
         for label, row in results["retention"].items():
-            row["gain_pct"] = round(100.0 * (row["retained_pct"] / base - 1.0), 1) if base else None
+            for key, figure in (("gain_pct", "retained_pct"), ("held_gain_pct", "held_pct")):
+                base = none[figure]
+                row[key] = round(100.0 * (row[figure] / base - 1.0), 1) if base else None
     (out_dir / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     (out_dir / "report.md").write_text(markdown(results))
     plot(results, out_dir)
@@ -701,21 +778,22 @@ def markdown(results: dict) -> str:
              f"{results['seeds']} seed(s)", ""]
     if "collection" in results:
         lines += ["## Collection (guide + plain cup)", "",
-                  "| case | mobilised | entered | collected | collection % | retained % |",
-                  "|---|---|---|---|---|---|"]
+                  "| case | mobilised | entered | in the cup | collected (retained) | "
+                  "collection % | retained % | held % |", "|---|---|---|---|---|---|---|---|"]
         lines += [f"| {k} | {r['accounting']['mobilised']} | {r['entered_particles']} | "
-                  f"{r['accounting']['collected']} | {r['collection_pct']} | "
-                  f"{r['retained_pct']} |" for k, r in results["collection"].items()]
+                  f"{r['accounting']['in_cup']} | {r['accounting']['collected']} | "
+                  f"{r['collection_pct']} | {r['retained_pct']} | {r['held_pct']} |"
+                  for k, r in results["collection"].items()]
         lines += [""]
     if "retention" in results:
         lines += ["## Retention at 0.113 m/s², 2000 RPM", "",
-                  "| cup | entered | retained % | gain vs none % | dissertation gain % |",
-                  "|---|---|---|---|---|"]
+                  "| cup | entered | retained % | held % | gain vs none % (retained / held) | "
+                  "dissertation gain % |", "|---|---|---|---|---|---|"]
         for k, r in results["retention"].items():
             lo, hi = RETENTION_GAIN_PCT.get(k, (0.0, 0.0))
             ref = "-" if k == "none" else (f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g}")
             lines.append(f"| {k} | {r['entered_particles']} | {r['retained_pct']} | "
-                         f"{r['gain_pct']} | {ref} |")
+                         f"{r['held_pct']} | {r['gain_pct']} / {r['held_gain_pct']} | {ref} |")
         lines += [""]
     if "free_flow" in results:
         lines += ["## Free flow (cutters only)", "",
