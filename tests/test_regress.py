@@ -145,12 +145,12 @@ def test_scoop_loss_rises_as_gravity_falls(chains):
     # §4.4.2: total loss < 5 % at 1 g, ~25 % at 0.1 g, > 95 % at 0.01 g. What the ci chain
     # resolves (docs/studies.md, measured): at 1 g and 0.1 g the disturbance accelerates the
     # scoop at most 1.5 % and 15 % of g (tests/test_studies.py), so no grain is thrown out and
-    # both lose at most two grains of their ~20-grain sample (0-1 measured over 3 beds each in
-    # the working pose, 0-2 in the home pose before it);
+    # both lose at most two grains of their ~20-grain sample (0 over 3 beds each in the
+    # working pose since session 5, 0-1 before the deploy-rate change, 0-2 in the home pose);
     # the rise from 1 g to 0.1 g is not resolved at ci size: the 0.1 g loss may fall below
     # the 1 g loss by those two grains at most. At 0.01 g the deposit line (130 % of g) throws
     # grains out: its loss is at least 30 points above both (measured at 1 % stiffness in the
-    # working pose: 95.5, 100, 100 % over 3 beds; 63-76 % at 1.15 % in the home pose).
+    # working pose: 95.2, 100, 95.8 % over 3 beds; 63-76 % at 1.15 % in the home pose).
     names = ("scoop_1g", "scoop_0p1g", "scoop_0p01g")
     lost = {n: chains[n]["total_loss_pct"] * chains[n]["sample_particles"] / 100 for n in names}
     loss = {n: chains[n]["total_loss_pct"] for n in names}
