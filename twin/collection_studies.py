@@ -40,8 +40,9 @@ Measured per grain (:class:`CupTracker`, every :data:`TRACK_EVERY` MuJoCo steps)
 * *entered*: inside the cavity at any tracked instant; *retention* = collected-and-entered /
   entered %; *held* = in-the-cup-and-entered / entered % (the former retention, a count of the
   grains passing through as well). The cutters stop (``spin_s``) before the end
-  (``duration_s``): at 1 g the flow has landed by then; at 1 % g the flow lasts seconds and the
-  grains in the cup at the ci and study ends are mostly in transit (docs/dual_rasp_studies.md);
+  (``duration_s``): at 1 g the flow has landed by then; at 1 % g the flow lasts seconds. At the
+  ci ends every grain in the cup was still in transit (bed seeds 0-2, both gravities), so the
+  ci collection is a lower bound of what the cup keeps (docs/dual_rasp_studies.md);
 * accounting at the end: every grain is exactly one of collected, in flight (mobilised, no
   contact, not in the cup; or in transit in the cup), lost (left the domain, or mobilised and
   resting outside the cup) or in bed (never mobilised; a loose 1 % g bed has contact-free grains
