@@ -146,10 +146,11 @@ def test_grid_cup_holds_more_than_the_plain_cup_at_enceladus_gravity(ci_runs):
     # §4.3.2: the grid retains ~2.3 x the plain cup's share (+130 %). At the ci end (0.55 s, the
     # flow in suspension) no grain in either cup is retained yet by cannot_leave (bed seeds 0-2:
     # 0 of 25 / 21 / 28 in the plain cup, 0 of 33 / 38 / 25 in the grid), which bounds what a
-    # cup keeps from below (a seed-0 plain cup run on to 12 s keeps 14 grains, all retained from
-    # 6.1 s: docs/dual_rasp_studies.md). So the cups are compared as the ci run can compare them,
-    # by the share of the entered grains each holds at the same instant (held %, in transit
-    # included). At ci size tens of grains enter, so a grain is worth a few %: demand only the
+    # cup keeps from below (run on until steady, seed 0, the plain cup keeps 14 grains, 10.9 % of
+    # the entered, the grid 25, 27.8 %: +154 %; docs/dual_rasp_studies.md). So the cups are
+    # compared as the ci run can compare them, by the share of the entered grains each holds at
+    # the same instant (held %, in transit included; the order agrees with the steady one, held
+    # +87 %). At ci size tens of grains enter, so a grain is worth a few %: demand only the
     # order, not the size of the gain.
     grid, plain = (ci_runs[f"dual_rasp_retention_{cup}"] for cup in ("grid", "none"))
     assert grid["held_pct"] > plain["held_pct"]
@@ -186,8 +187,9 @@ def test_at_earth_gravity_the_plain_cup_keeps_few_of_the_grains_that_enter(ci_ru
     "as the grains the cup keeps (cannot_leave, one rule at both gravities), the ci ends hold no "
     "retained grain at either gravity (bed seeds 0-2: 1 g 0 of 188 / 182 / 240 thrown, with 1 / "
     "3 / 4 in transit; 1 % g 0 of 699 / 766 / 830, 25 / 21 / 28 in transit); run on until the cup "
-    "is steady (seed 0), the 1 g cup keeps 2 of 192 thrown (1.04 %) and the 1 % g cup 14 of 708 "
-    "(1.98 %): Earth is below Enceladus at steady state too: docs/dual_rasp_studies.md. "
+    "is steady, the 1 g cup keeps 1.04 / 1.65 / 1.63 % of the thrown grains and the 1 % g cup "
+    "1.98 / 1.66 / 1.78 % (pooled 1.45 % < 1.80 %): Earth is below Enceladus at steady state too: "
+    "docs/dual_rasp_studies.md. "
     "strict: a pass means the docs must be updated"))
 def test_earth_collection_exceeds_enceladus_collection_without_retention_features(ci_runs):
     # §4.3.2: at 1 g the grains settle in the cup; at 1 % g they bounce out of the plain cup.
