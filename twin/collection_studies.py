@@ -24,14 +24,15 @@ E = 0.1 GPa × (RPM / 10000)²: the Hertz overlap of a grain struck by a tooth,
 tooth tip), and the time step grows as 1/RPM (the tooth turns the same angle per step).
 
 The cup interior is the cavity of ``dem.geometry.collection_cup`` (semi-ellipse, table 4.34).
-Measured per grain (:class:`CupTracker`, every :data:`TRACK_EVERY` MuJoCo steps):
+Measured per grain (:class:`GrainTracker`, every :data:`TRACK_EVERY` MuJoCo steps):
 
 * *in the cup*: centre inside the cup cavity; *retained* (:func:`cannot_leave`): in the cup with
   a kinetic energy in the cup's frame (translation and spin) below what lifts it to the lowest
   point of the inlet rim against the run's gravity, ½ v² + ⅕ r² ω² < |g| Δh, Δh the height of
   that point above the grain's centre along gravity (the same rule at every gravity; a grain
-  above the lowest rim point is never retained): an isolated grain in a cup at rest cannot
-  leave, whatever it hits, since contacts only dissipate energy;
+  above the lowest rim point is never retained): a grain in a cup at rest cannot leave by what
+  it meets there, walls and resting grains, since such contacts only dissipate energy; a lower
+  bound of what the cup keeps (a faster grain's strike can still lift it);
 * *collected*: retained at the end; *collection* = collected / mobilised %, mobilised = thrown:
   the centre rose more than a diameter above the initial bed top (table 4.36 relates the
   collected mass to the material the cutters remove; twin.twin_run's "moved a diameter" would
