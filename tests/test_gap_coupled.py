@@ -108,8 +108,8 @@ def test_nominal_conditions_take_the_regress_baseline_seeds(tmp_path):
     assert loss_sigma == pytest.approx(expected, rel=1e-12)
     grain_g = 1e3 * 3000.0 * 4 / 3 * math.pi * 0.0012**3  # bed grain of the ci chain
     assert mass == pytest.approx(statistics.fmean(grains) * grain_g, rel=1e-12)
-    # the sample's mass has no pool: its floor is one grain (the re-measured baseline's samples,
-    # 22/22/23 grains, scatter less than that)
+    # the sample's mass has no pool: its floor is one grain (the session-5 baseline's samples,
+    # 21/24/24 grains, scatter more than that: 1.7 grains x sqrt(4/3) = 2.0)
     assert mass_sigma == pytest.approx(
         max(statistics.stdev(grains) * math.sqrt(1 + 1 / n), 1.0) * grain_g, rel=1e-12)
 
@@ -167,10 +167,11 @@ def test_soft_arm_record_shows_a_significant_gap_in_the_deposit():
     assert result["nominal"]["significant"]
     assert result["verdict"] == "significant gap (no effect fitted)"
     top = result["where"][0]
-    # 20 of 23 grains lost in the deposit against 0-1 of ~22 in the baseline's seeds: the
-    # twin sigma is the one-grain floor 1/21.7, so z ~ 0.85 / 0.05 ~ 17 (> 10 with margin)
+    # 11 of 23 grains lost in the deposit (working pose; 20 of 23 in the former home pose)
+    # against 0 of 21-23 in the baseline's seeds: the twin sigma is the one-grain floor
+    # 1/22 and the record's 0.02, so z = 0.478 / 0.050 = 9.5 (measured; > 5 with margin)
     assert (top["observable"], top["phase"], top["region"]) == ("loss_by_phase", "deposit", "-")
-    assert top["z"] > 10.0
+    assert top["z"] > 5.0
     # the sample itself (how much the scoop took) is within the scatter: the gap is in the
     # deposit, not in the scooping
     rest = {r["observable"]: r["z"] for r in result["where"][1:]}

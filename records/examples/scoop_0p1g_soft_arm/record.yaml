@@ -4,11 +4,11 @@
 scenario: scoop_sample_chain_0p1g
 observables:
   collection_efficiency: {value: 0.368854, sigma: 0.02}
-  collected_mass_g: {value: 0.49944, sigma: 0.01}
+  collected_mass_g: {value: 0.499438, sigma: 0.01}
   loss_by_phase:
     ascend: {value: 0.0, sigma: 0.02}
     move_to_lander: {value: 0.0, sigma: 0.02}
-    deposit: {value: 0.869565, sigma: 0.02}
-provenance: "synthetic: twin.gap.coupled.run_figures of scenarios/scoop_sample_chain_0p1g.yaml,
-  bed seed 3, 2026-12-14 (runs/gap/make_records2.py; 101 CPU-s): 23 sample grains, 20 lost in
-  the deposit"
+    deposit: {value: 0.478261, sigma: 0.02}
+provenance: "synthetic: twin.gap.coupled.run_figures of scenarios/scoop_sample_chain_0p1g.yaml
+  (working pose scoop_work, deploy at 0.669 deg/s), bed seed 3, 2026-12-14 18:08 UTC
+  (runs/gap/make_records2.py; 106 CPU-s): 23 sample grains, 11 lost in the deposit"

@@ -5,8 +5,8 @@ scenario: scoop_sample_chain_0p1g
 observables:
   mass_in_region_g:
     scoop: {value: 0.0, sigma: 0.01}
-    chamber: {value: 0.065144, sigma: 0.01}
-    spilled: {value: 0.434294, sigma: 0.01}
+    chamber: {value: 0.260576, sigma: 0.01}
+    spilled: {value: 0.238862, sigma: 0.01}
 provenance: "synthetic: twin.gap.coupled.run_figures of scenarios/scoop_sample_chain_0p1g.yaml,
-  bed seed 3, 2026-12-14 (runs/gap/make_records2.py): 0 grains in the scoop, 3 in the chamber,
-  20 spilled, of 21.7 mg each"
+  working pose scoop_work, bed seed 3, 2026-12-14 18:08 UTC (runs/gap/make_records2.py): 0
+  grains in the scoop, 12 in the chamber, 11 spilled, of 21.7 mg each"
