@@ -164,7 +164,6 @@ def test_chain_keeps_reach_margin_and_its_path(gravity, size):
     assert low[0] >= 0.70 and high[0] <= 0.91 and low[2] >= -0.01 and high[2] <= 0.12, (low, high)
 
 
-
 def _pour_lattice(middle_behind: bool, gravity_mps2: float) -> tuple[int, int]:
     """(grains left in the cavity, grains) after the chain's deposit tilt of a ci lattice in the
     scoop alone: 7 rows of three on the floor from the lip back, two grains against the side
@@ -204,7 +203,7 @@ def _pour_lattice(middle_behind: bool, gravity_mps2: float) -> tuple[int, int]:
     n = int(round((end - start) / rate / sim.dt_s))
     sim.set_mesh_motion("scoop", origin, quat, np.zeros(3), [0.0, rate, 0.0])
     sim.step(n)
-    rot, quat = turn(start + n * sim.dt_s * rate)
+    _, quat = turn(start + n * sim.dt_s * rate)
     sim.set_mesh_motion("scoop", origin, quat, np.zeros(3), np.zeros(3))
     sim.step(int(round(1.0 / sim.dt_s)))
     box = (np.array(studies.SCOOP_CAVITY_MIN_M), np.array(studies.SCOOP_CAVITY_MAX_M))

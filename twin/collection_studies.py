@@ -321,10 +321,16 @@ def scenario(file: str) -> dict:
 # ------------------------------------------------------------------------------------ running
 
 
+def cavity_semi_axes_m() -> tuple[float, float, float]:
+    """(wall thickness t, semi-axis a across, semi-axis b along) of the cup's semi-elliptical
+    cavity (m, table 4.34 cup): its flat wall lies at y = t, its floor at z = t."""
+    t = CUP["wall_thickness_m"]
+    return t, CUP["width_m"] / 2 - t, CUP["length_m"] - 2 * t
+
+
 def cup_cavity(local_m: np.ndarray) -> np.ndarray:
     """Mask of points (cup frame, ``[n, 3]`` m) inside the cup's cavity (table 4.34 cup)."""
-    t = CUP["wall_thickness_m"]
-    a_in, b_in = CUP["width_m"] / 2 - t, CUP["length_m"] - 2 * t
+    t, a_in, b_in = cavity_semi_axes_m()
     x, y, z = local_m[:, 0], local_m[:, 1], local_m[:, 2]
     return ((z >= t) & (z <= CUP["height_m"]) & (y >= t)
             & ((x / a_in) ** 2 + ((y - t) / b_in) ** 2 <= 1.0))
@@ -334,8 +340,7 @@ def inlet_rim_m(n_points: int = 721) -> np.ndarray:
     """Points (cup frame, ``[n_points, 3]`` m) on the edge of the cup's inlet opening (the
     cavity's top face, z = height): the inner semi-elliptical arc, whose ends are the corners of
     its straight edge along the flat wall (a straight edge is lowest at one of its ends)."""
-    t = CUP["wall_thickness_m"]
-    a_in, b_in = CUP["width_m"] / 2 - t, CUP["length_m"] - 2 * t
+    t, a_in, b_in = cavity_semi_axes_m()
     angle = np.linspace(0.0, math.pi, n_points)
     return np.stack([a_in * np.cos(angle), t + b_in * np.sin(angle),
                      np.full(n_points, CUP["height_m"])], axis=1)
