@@ -317,15 +317,15 @@ def _quaternion(axis: tuple[float, float, float], angle_rad: float) -> np.ndarra
     return np.array([math.cos(angle_rad / 2), *(math.sin(angle_rad / 2) * np.array(axis))])
 
 
-def _plate(name: str, normal: str, at_m: float, span_m: tuple[float, float],
-           floor_z_m: float) -> dict:
+def wall_plate(name: str, normal: str, at_m: float, span_m: tuple[float, float],
+               floor_z_m: float, top_z_m: float = WALL_TOP_Z_M) -> dict:
     """A 2 mm wall plate centred on the plane `normal` (x or y) = `at_m`, spanning `span_m` along
-    the other horizontal axis (plus 2 mm each end) and from under the ground up to
-    :data:`WALL_TOP_Z_M`: a square ``lander_deck`` prism (4 sides) turned on its edge."""
+    the other horizontal axis (plus 2 mm each end) and from under the ground at `floor_z_m` up
+    to `top_z_m`: a square ``lander_deck`` prism (4 sides) turned on its edge."""
     from twin.coupling import quat_multiply
 
     thickness = 0.002
-    side = max(WALL_TOP_Z_M - floor_z_m + 0.002, span_m[1] - span_m[0] + 0.004)
+    side = max(top_z_m - floor_z_m + 0.002, span_m[1] - span_m[0] + 0.004)
     centre = (span_m[0] + span_m[1]) / 2
     square = _quaternion((0.0, 0.0, 1.0), math.pi / 4)  # the diamond's edges along x and y
     if normal == "x":  # prism axis z -> x, square in y-z
@@ -338,7 +338,7 @@ def _plate(name: str, normal: str, at_m: float, span_m: tuple[float, float],
     return {"type": "mesh", "name": name, "material": "al6061", "generator": "lander_deck",
             "params": {"n_sides": 4, "circumradius_m": round(side / math.sqrt(2), 9),
                        "thickness_m": thickness, "element_size_m": 1.0},
-            "position_m": [round(v, 9) for v in position] + [round(WALL_TOP_Z_M - side / 2, 9)],
+            "position_m": [round(v, 9) for v in position] + [round(top_z_m - side / 2, 9)],
             "quaternion_wxyz": [round(float(v), 12) for v in quaternion]}
 
 
@@ -376,12 +376,12 @@ def scoop_chain_scenario(gravity: str, size: str) -> dict:
         ("channel_front", (x1, 0.0, 0.0), (-1.0, 0.0, 0.0)),
         ("channel_right", (0.0, y0, 0.0), (0.0, 1.0, 0.0)))]
     (cx0, cx1), (cy0, cy1) = CHAMBER_X_M, CHAMBER_Y_M
-    walls += [_plate("channel_back", "x", x0 - 0.001, (y0, y1), floor_z),
-              _plate("channel_left", "y", y1 + 0.001, (x0, x1), floor_z),
-              _plate("chamber_back", "x", cx0 - 0.001, (cy0, cy1), floor_z),
-              _plate("chamber_front", "x", cx1 + 0.001, (cy0, cy1), floor_z),
-              _plate("chamber_right", "y", cy0 - 0.001, (cx0, cx1), floor_z),
-              _plate("chamber_left", "y", cy1 + 0.001, (cx0, cx1), floor_z)]
+    walls += [wall_plate("channel_back", "x", x0 - 0.001, (y0, y1), floor_z),
+              wall_plate("channel_left", "y", y1 + 0.001, (x0, x1), floor_z),
+              wall_plate("chamber_back", "x", cx0 - 0.001, (cy0, cy1), floor_z),
+              wall_plate("chamber_front", "x", cx1 + 0.001, (cy0, cy1), floor_z),
+              wall_plate("chamber_right", "y", cy0 - 0.001, (cx0, cx1), floor_z),
+              wall_plate("chamber_left", "y", cy1 + 0.001, (cx0, cx1), floor_z)]
     settle_scale = math.sqrt(9.81 / g)  # fall and settling times grow as 1/sqrt(g)
     dem = {
         "gravity_mps2": [0.0, 0.0, -g],
