@@ -62,6 +62,78 @@ dem:
     - 0.0
     - 1.0
     material: al6061
+  - type: mesh
+    name: tray_x_min
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.025455844
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 1.675
+    - 0.0
+    - -1.1457
+    quaternion_wxyz:
+    - 0.653281482438
+    - 0.270598050073
+    - 0.653281482438
+    - 0.270598050073
+  - type: mesh
+    name: tray_x_max
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.025455844
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 1.707
+    - 0.0
+    - -1.1457
+    quaternion_wxyz:
+    - 0.653281482438
+    - 0.270598050073
+    - 0.653281482438
+    - 0.270598050073
+  - type: mesh
+    name: tray_y_min
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.024041631
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 1.692
+    - -0.018
+    - -1.1447
+    quaternion_wxyz:
+    - 0.653281482438
+    - -0.653281482438
+    - 0.270598050073
+    - 0.270598050073
+  - type: mesh
+    name: tray_y_max
+    material: al6061
+    generator: lander_deck
+    params:
+      n_sides: 4
+      circumradius_m: 0.024041631
+      thickness_m: 0.002
+      element_size_m: 1.0
+    position_m:
+    - 1.692
+    - 0.016
+    - -1.1447
+    quaternion_wxyz:
+    - 0.653281482438
+    - -0.653281482438
+    - 0.270598050073
+    - 0.270598050073
   domain:
     min_m:
     - 1.45

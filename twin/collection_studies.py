@@ -34,10 +34,11 @@ Measured per grain (:class:`GrainTracker`, every :data:`TRACK_EVERY` MuJoCo step
   it meets there, walls and resting grains, since such contacts only dissipate energy; a lower
   bound of what the cup keeps (a faster grain's strike can still lift it);
 * *collected*: retained at the end; *collection* = collected / mobilised %, mobilised = thrown:
-  the centre rose more than a diameter above the initial bed top (table 4.36 relates the
-  collected mass to the material the cutters remove; twin.twin_run's "moved a diameter" would
-  also count the grains slumping at the free edges of the small bed); the grains in the cup
-  but not retained are *in transit* and count with the in-flight grains;
+  the centre rose more than a diameter above the initial bed top at some MuJoCo step (table
+  4.36 relates the collected mass to the material the cutters remove; ``TwinRun.thrown``, the
+  rule of ``twin run``'s mobilised mass too: a grain the cutters stir in the bed, which moves
+  more than a diameter without rising, is not thrown); the grains in the cup but not retained
+  are *in transit* and count with the in-flight grains;
 * *entered*: inside the cavity at any tracked instant; *retention* = collected-and-entered /
   entered %; *held* = in-the-cup-and-entered / entered % (the former retention, a count of the
   grains passing through as well). The cutters stop (``spin_s``) before the end
@@ -71,8 +72,9 @@ from pathlib import Path
 
 import numpy as np
 
+from dem.beds import BedConfig
 from dem.schema import load
-from twin.studies import SCENARIO_DIR, with_bed_seed
+from twin.studies import SCENARIO_DIR, wall_plate, with_bed_seed
 
 GRAVITIES = {"1g": 9.81, "0p01g": 0.113}
 """Gravity label -> |g| (m/s²): Earth and Enceladus (table 4.30)."""
@@ -169,6 +171,27 @@ def file_name(study: str, size: str, **case) -> str:
     return f"dual_rasp_{study}_{label.format(**case)}_{size}.yaml"
 
 
+def bed_tray(bed: dict) -> list[dict]:
+    """The tray that holds a ``particles: bed:`` block: four 2 mm wall plates
+    (:func:`twin.studies.wall_plate`) whose inner faces are the side walls of the box the bed
+    settles in (``dem.beds.BedConfig.box_m``), so the settled bed starts against them as it came
+    to rest, their tops flush with the bed's nominal top (``height_m``), so they do not stand in
+    the flow the cutters throw up. Without them the loose bed spreads over the terrain as the
+    cutters shake it (ci, seed 0: 2338 of the 2387 grains never thrown outside the footprint at
+    the 0.55 s end at 1 % g, 2317 of 2898 at the 0.30 s end at 1 g; docs/dual_rasp_studies.md).
+    Measured at the deepest plunge: the cutters' swept cylinders (6.5 mm tip radius) stay 2.5 /
+    8.5 / 20 mm (ci / study / full) inside the inner faces below the tops and pass 5.3 mm (ci)
+    over them; the guide passes 9.6 / 7.2 / 3.1 mm over them. The settled ci beds touch the
+    box walls with at most 0.3 µm overlap (bed seeds 0-2, both gravities)."""
+    xmin, xmax, ymin, ymax, floor_z = (float(v) for v in BedConfig(**bed).box_m)
+    top_z = floor_z + bed["height_m"]
+    half = 0.001  # the plates are 2 mm thick, centred on at_m
+    return [wall_plate("tray_x_min", "x", xmin - half, (ymin, ymax), floor_z, top_z),
+            wall_plate("tray_x_max", "x", xmax + half, (ymin, ymax), floor_z, top_z),
+            wall_plate("tray_y_min", "y", ymin - half, (xmin, xmax), floor_z, top_z),
+            wall_plate("tray_y_max", "y", ymax + half, (xmin, xmax), floor_z, top_z)]
+
+
 def collection_scenario(size: str, gravity: str, speed_rpm: int, retention: str | None = "none",
                         material: str = "ysz", name: str = "", reference: str = "") -> dict:
     """The complete ``kind: twin`` scenario of one case (``retention=None``: cutters only).
@@ -218,13 +241,14 @@ def collection_scenario(size: str, gravity: str, speed_rpm: int, retention: str 
             "settle_speed_mps": round(0.005 / settle_scale, 6),
             "max_settle_s": round(max(min(0.6, 0.3 * settle_scale),
                                       2.0 * math.sqrt(2.0 * s.bed_depth_m / g)), 3)}},
-        # the terrain under the bed; no side walls (they would stand in the flow)
+        # the terrain under the bed and the tray that holds it (bed_tray)
         "walls": [{"type": "plane", "name": "terrain", "point_m": [0.0, 0.0, round(floor_z, 6)],
                    "normal": [0.0, 0.0, 1.0], "material": "al6061"}],
         # grains leaving the box around the head are lost (frozen, still counted)
         "domain": {"min_m": [1.45, -0.12, round(floor_z - 0.005, 6)],
                    "max_m": [1.85, 0.12, -0.90]},
     }
+    dem["walls"] += bed_tray(dem["particles"]["bed"])
     motions = [
         {"type": "spin", "name": "spin", "joint": "cutter_left", "counter_joint": "cutter_right",
          "speed_rpm": speed_rpm, "duration_s": spin_s, "ramp_s": 0.01, "start_s": 0.0},
@@ -378,9 +402,49 @@ def cannot_leave(local_m: np.ndarray, velocity_mps: np.ndarray,
     return (rise_m > 0.0) & (energy < gravity_mps2 * rise_m)
 
 
+def cup_contents(run, mesh: int) -> tuple[np.ndarray, np.ndarray]:
+    """Masks ``[n]`` of the grains of a ``TwinRun`` inside the cavity of its coupled cup mesh
+    (index `mesh`, :func:`cup_cavity`) now, and of those that cannot leave it
+    (:func:`cannot_leave`, velocities and spin relative to the cup, against the run's gravity):
+    the one retention rule of the studies and of ``twin run``'s collected mass."""
+    import mujoco
+
+    state = run.sim.state
+    gravity = np.asarray(run.sim.config.gravity_mps2, float)
+    gravity_mps2 = float(np.linalg.norm(gravity))
+    up = -gravity / max(gravity_mps2, 1e-300)
+    position, quaternion, velocity, omega = run.coupler.frames()
+    origin = position[mesh]
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, quaternion[mesh])
+    rotation = rotation.reshape(3, 3)
+    local = (state.position_m - origin) @ rotation
+    inside = cup_cavity(local)
+    # the grains inside, in the cup's frame of motion
+    i = np.flatnonzero(inside)
+    relative = state.velocity_mps[i] - velocity[mesh] - np.cross(
+        omega[mesh], state.position_m[i] - origin)
+    retained = np.zeros(state.n, bool)
+    retained[i] = cannot_leave(local[i], relative, state.angular_velocity_radps[i] - omega[mesh],
+                               state.radius_m[i], rotation.T @ up, gravity_mps2)
+    return inside, retained
+
+
+def retained_mass_kg(run, mesh_name: str) -> float | None:
+    """Mass (kg) of the grains of a ``TwinRun`` its cup retains now (:func:`cup_contents`),
+    where the coupled mesh `mesh_name` is a ``collection_cup`` with the cavity of :data:`CUP`;
+    None for any other mesh (``twin run`` then counts the mass inside its volume's box)."""
+    body = next((b for b in run.config.coupling.bodies if b.mesh == mesh_name), None)
+    if (body is None or body.part != "collection_cup"
+            or any(body.params.get(key, value) != value for key, value in CUP.items())):
+        return None
+    _, retained = cup_contents(run, run.coupler.mesh_names.index(mesh_name))
+    return float(run.sim.state.mass_kg[retained].sum())
+
+
 class GrainTracker:
     """Wraps ``Coupler.step`` of a ``TwinRun`` to update, every :data:`TRACK_EVERY` MuJoCo
-    steps, each grain's highest centre (``max_z_m``) and, with a cup, which grains are inside
+    steps, each grain's highest centre (``TwinRun.track_heights``) and, with a cup, which grains are inside
     its cavity (``inside`` now, ``entered`` at any check) and which of those cannot leave it
     (``retained`` now, :func:`cannot_leave` against the run's gravity)."""
 
@@ -389,11 +453,6 @@ class GrainTracker:
         names = run.coupler.mesh_names
         self.mesh = names.index("cup") if "cup" in names else None
         state = run.sim.state
-        gravity = np.asarray(run.sim.config.gravity_mps2, float)
-        self.gravity_mps2 = float(np.linalg.norm(gravity))
-        self.up = -gravity / max(self.gravity_mps2, 1e-300)
-        self.start_position_m = state.position_m.copy()
-        self.max_z_m = state.position_m[:, 2].copy()
         self.entered = np.zeros(state.n, bool)
         self.inside = np.zeros(state.n, bool)
         self.retained = np.zeros(state.n, bool)
@@ -410,46 +469,30 @@ class GrainTracker:
 
     def update(self) -> None:
         """Refresh the tracked quantities from the current particle and cup poses."""
-        import mujoco
-
-        state = self.run.sim.state
-        position_m = state.position_m
-        np.maximum(self.max_z_m, position_m[:, 2], out=self.max_z_m)
+        self.run.track_heights()
         if self.mesh is None:
             return
-        position, quaternion, velocity, omega = self.run.coupler.frames()
-        origin = position[self.mesh]
-        rotation = np.zeros(9)
-        mujoco.mju_quat2Mat(rotation, quaternion[self.mesh])
-        rotation = rotation.reshape(3, 3)
-        local = (position_m - origin) @ rotation
-        self.inside = cup_cavity(local)
+        self.inside, self.retained = cup_contents(self.run, self.mesh)
         self.entered |= self.inside
-        # the grains inside, in the cup's frame of motion
-        i = np.flatnonzero(self.inside)
-        relative = state.velocity_mps[i] - velocity[self.mesh] - np.cross(
-            omega[self.mesh], position_m[i] - origin)
-        self.retained = np.zeros(state.n, bool)
-        self.retained[i] = cannot_leave(local[i], relative,
-                                        state.angular_velocity_radps[i] - omega[self.mesh],
-                                        state.radius_m[i], rotation.T @ self.up,
-                                        self.gravity_mps2)
         self.history.append((round(float(self.run.data.time), 6), int(self.inside.sum()),
                              int(self.entered.sum()), int(self.retained.sum())))
 
     def mobilised(self) -> np.ndarray:
         """Grains thrown: their centre rose more than a diameter above the initial bed top
-        (grains slumping at the bed's free edges are not)."""
-        radius_m = self.run.sim.state.radius_m
-        return self.max_z_m > self.start_position_m[:, 2].max() + 2 * radius_m
+        (``TwinRun.thrown``, the mobilised mass of ``twin run``)."""
+        return self.run.thrown()
 
 
-def accounting(run, tracker: GrainTracker) -> dict[str, int]:
-    """Every grain in exactly one class at the end (module docstring): counts per class, and
-    the grains in the cup (``in_cup``) of which ``in_transit`` are not retained."""
+def accounting(run, tracker: GrainTracker, box_m: np.ndarray) -> dict[str, int]:
+    """Every grain in exactly one class at the end (module docstring): counts per class, the
+    grains in the cup (``in_cup``) of which ``in_transit`` are not retained, and the grains never
+    thrown whose centre lies outside the footprint of the bed's box `box_m` (``off_footprint``,
+    ``dem.beds.BedConfig.box_m``: the bed's spread past its tray, :func:`bed_tray`)."""
     from dem.status import IN_FLIGHT, OUT_OF_DOMAIN
 
     state = run.sim.state
+    x, y = state.position_m[:, 0], state.position_m[:, 1]
+    off = (x < box_m[0]) | (x > box_m[1]) | (y < box_m[2]) | (y > box_m[3])
     inside, collected = tracker.inside, tracker.retained
     transit = inside & ~collected
     moved = tracker.mobilised()
@@ -462,6 +505,7 @@ def accounting(run, tracker: GrainTracker) -> dict[str, int]:
             "lost": int(lost.sum()), "in_bed": int(in_bed.sum()), "total": int(state.n),
             "mobilised": int(moved.sum()), "out_of_domain": int(out.sum()),
             "in_cup": int(inside.sum()), "in_transit": int(transit.sum()),
+            "off_footprint": int((off & ~moved).sum()),
             "classified_once": int((classes.sum(axis=0) == 1).sum())}
 
 
@@ -479,7 +523,7 @@ def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None) -> dic
     tracker.update()
     if tracker.mesh is None:
         return {**results, **free_flow_figures(run, tracker)}
-    counts = accounting(run, tracker)
+    counts = accounting(run, tracker, BedConfig(**raw["dem"]["particles"]["bed"]).box_m)
     entered = int(tracker.entered.sum())
     kept = int((tracker.entered & tracker.retained).sum())
     held = int((tracker.entered & tracker.inside).sum())
