@@ -113,6 +113,38 @@ def test_a_grain_is_retained_below_the_energy_that_lifts_it_over_the_inlet_rim()
         assert not cs.cannot_leave(corner[None], rest, rest, radius, up, 0.0)[0]
 
 
+def test_the_tray_is_the_box_the_bed_settled_in_flush_with_its_nominal_top():
+    # dem.beds settles the bed against the planes of BedConfig.box_m; the tray's inner faces
+    # are those planes and its tops the nominal bed top (float rounding of the 9-decimal
+    # positions only), for every size.
+    import mujoco
+
+    from dem import geometry
+
+    for size in cs.SIZES:
+        raw = cs.scenario(cs.file_name("retention", size, retention="none"))
+        bed = raw["dem"]["particles"]["bed"]
+        xmin, xmax, ymin, ymax, floor_z = BedConfig(**bed).box_m
+        top = floor_z + bed["height_m"]
+        walls = {w["name"]: w for w in raw["dem"]["walls"] if w["name"].startswith("tray_")}
+        inner = {"tray_x_min": (0, "max", xmin), "tray_x_max": (0, "min", xmax),
+                 "tray_y_min": (1, "max", ymin), "tray_y_max": (1, "min", ymax)}
+        assert sorted(walls) == sorted(inner)
+        for name, (axis, side, face) in inner.items():
+            wall = walls[name]
+            rotation = np.zeros(9)
+            mujoco.mju_quat2Mat(rotation, np.array(wall["quaternion_wxyz"]))
+            vertices = (geometry.build(wall["generator"], wall["params"]).vertices
+                        @ rotation.reshape(3, 3).T + wall["position_m"])
+            assert getattr(vertices[:, axis], side)() == pytest.approx(face, abs=1e-8), name
+            assert vertices[:, 2].max() == pytest.approx(top, abs=1e-8), name
+            assert vertices[:, 2].min() < floor_z, name  # reaches under the terrain
+            # closed corners: each plate runs past the two plates across it
+            other = 1 - axis
+            assert vertices[:, other].min() < (xmin, ymin)[other] - 0.001, name
+            assert vertices[:, other].max() > (xmax, ymax)[other] + 0.001, name
+
+
 def test_ray_hits_distance_to_a_triangle():
     # Unit right triangle in the plane z = 1, rays from (-0.5, 0.1, 0): at 45° in x-z it hits
     # (0.5, 0.1, 1) at √2, towards (0.2, 0.1, 1) at √1.49; straight up (lands at x = -0.5) and
@@ -140,6 +172,36 @@ def test_every_particle_accounted(ci_runs):
         assert acc["in_transit"] <= acc["in_flight"], name
         assert acc["mobilised"] > 50, name  # the cutters threw grains
         assert r["entered_particles"] >= max(acc["collected"], 1), name  # some reached the cup
+
+
+def test_the_tray_keeps_the_bed_the_cutters_do_not_throw(ci_runs):
+    # Without the tray (terrain plane only) the cutters shook the loose bed over the terrain:
+    # of the grains never thrown, 2338 of 2387 (1 % g, 0.55 s) and 2317 of 2898 (1 g, 0.30 s)
+    # ended outside the bed's footprint (seed 0, measured). In the tray a grain leaves only over
+    # the wall tops, flush with the nominal bed top, which the settled bed overtops (bed height
+    # 5.33-5.36 mm of the nominal 5 mm; its highest centres 0.7-0.9 mm above the tops, bed
+    # seeds 0-2): surface grains the cutters stir roll over the rim without rising a diameter
+    # (measured, seed 0: 179 of 3086 at 1 % g, 117 at 1 g). Demand at most 10 % of the bed
+    # (308 grains): room for the seed scatter of a spill of 4-6 %, and a seventh of the
+    # terrain-only spread, which fails it 7-fold.
+    for name, r in ci_runs.items():
+        assert r["accounting"]["off_footprint"] <= 0.10 * r["accounting"]["total"], name
+
+
+def test_twin_run_collects_what_the_cup_retains(ci_runs):
+    # One rule: twin run's collected mass is the mass of the grains the studies count as
+    # collected (cannot_leave at the end), its mobilised mass that of their thrown grains
+    # (monodisperse grains: count x grain mass); the cup box's mass is reported apart and
+    # holds the retained grains and those in transit (the box is the cavity's bounding box,
+    # so it may hold a few more).
+    grain_kg = 3000.0 * 4.0 / 3.0 * math.pi * cs.SIZES["ci"].radius_m ** 3
+    for name, r in ci_runs.items():
+        acc = r["accounting"]
+        assert r["collected_rule"] == "retained by the cup (cannot_leave)", name
+        assert r["collected_mass_kg"] == pytest.approx(acc["collected"] * grain_kg, rel=1e-9)
+        assert r["mobilised_mass_kg"] == pytest.approx(acc["mobilised"] * grain_kg, rel=1e-9)
+        assert r["in_cup_box_mass_kg"] >= acc["in_cup"] * grain_kg * (1 - 1e-9), name
+        assert r["collection_efficiency"] == pytest.approx(acc["collected"] / acc["mobilised"])
 
 
 def test_grid_cup_holds_more_than_the_plain_cup_at_enceladus_gravity(ci_runs):

@@ -9,8 +9,17 @@ phase, peak tool forces, wall time). A model with footpads also gets the MISTRAL
 of ``twin.lander_check`` (margins and predictions in ``timeseries.npz``, ``lander_check`` in the
 results, ``lander_check.png``).
 
-Collection efficiency = collected mass / mobilised mass, where a particle is mobilised once it is
-more than one diameter away from where it started (the excavated sample).
+Collection efficiency = collected mass / mobilised mass, where a particle is mobilised once its
+centre has risen more than a diameter above the initial top of the particles (:meth:`TwinRun.
+thrown`, checked every MuJoCo step: the excavated sample; the studies' thrown grains); the mass
+of the particles more than a diameter away from where they started at the end, the disturbed
+bed included, is ``displaced_mass_kg``. The collected mass is
+taken at the end: where the collection volume belongs to a coupled ``collection_cup``, the mass
+the cup retains (``twin.collection_studies.cup_contents``: in the cavity with too little energy
+in the cup's frame to rise over the lowest inlet-rim point, the studies' rule), otherwise the
+mass inside the volume's box; the mass inside the box is always reported too
+(``in_<volume>_box_mass_kg``: for a cup it includes the grains passing through), and
+``collected_rule`` names the rule used.
 """
 
 from __future__ import annotations
@@ -158,6 +167,7 @@ class TwinRun:
         snapshots: list[tuple] = []
         self.peak_force_N = np.zeros(len(self.coupler.mesh_names))
         self.start_position = None if self.sim is None else self.sim.state.position_m.copy()
+        self.max_z_m = None if self.sim is None else self.start_position[:, 2].copy()
         first = 0
         saved = checkpointer.load() if checkpointer is not None else None
         if saved is not None:
@@ -168,6 +178,7 @@ class TwinRun:
         for step in range(first, n_steps):
             time_s = d.time
             self.coupler.step()
+            self.track_heights()
             np.maximum(self.peak_force_N, np.linalg.norm(self.coupler.wrench[:, :3], axis=1),
                        out=self.peak_force_N)
             if step % every == 0:
@@ -195,7 +206,7 @@ class TwinRun:
                 np.savez_compressed(Path(out_dir) / "particles.npz", t_s=t, position_m=position,
                                     velocity_mps=velocity, status=status,
                                     radius_m=self.sim.state.radius_m)
-        results = self._results(arrays, self.start_position, n_steps, wall)
+        results = self._results(arrays, series, self.start_position, n_steps, wall)
         return results if lander is None else {**results, "lander_check": lander}
 
     def _checkpoint(self, series: "_Series", snapshots: list) -> dict[str, np.ndarray]:
@@ -209,6 +220,7 @@ class TwinRun:
         if self.sim is not None:
             out.update({f"dem.{k}": v for k, v in self.sim.checkpoint().items()})
             out["start_position_m"] = self.start_position
+            out["max_z_m"] = self.max_z_m
             for i, key in enumerate(("t_s", "position_m", "velocity_mps", "status")):
                 out[f"snapshot.{key}"] = np.array([x[i] for x in snapshots])
         return out
@@ -225,9 +237,23 @@ class TwinRun:
             return []
         self.sim.restore({k[len("dem."):]: v for k, v in arrays.items() if k.startswith("dem.")})
         self.start_position = arrays["start_position_m"]
+        self.max_z_m = arrays["max_z_m"].copy()
         keys = ("t_s", "position_m", "velocity_mps", "status")
         return [tuple(arrays[f"snapshot.{k}"][j] for k in keys)
                 for j in range(len(arrays["snapshot.t_s"]))]
+
+    def track_heights(self) -> None:
+        """Raise each particle's highest centre so far (``max_z_m``) to its current height
+        (every MuJoCo step; idempotent, so a tracker may call it at its own checks too)."""
+        if self.sim is not None:
+            np.maximum(self.max_z_m, self.sim.state.position_m[:, 2], out=self.max_z_m)
+
+    def thrown(self) -> np.ndarray:
+        """Mask ``[n]`` of the mobilised particles: the centre rose more than a diameter above
+        the initial top of the particles (the highest initial centre) at some MuJoCo step;
+        grains slumping or stirred in the bed are not."""
+        radius_m = self.sim.state.radius_m
+        return self.max_z_m > self.start_position[:, 2].max() + 2 * radius_m
 
     def _frames(self, n_steps: int) -> set[int]:
         """MuJoCo step indices after which a particle snapshot is kept (last step included)."""
@@ -240,7 +266,8 @@ class TwinRun:
         active = [w.name for w in self.plan.windows if w.start_s <= time_s < w.end_s]
         return "+".join(active)
 
-    def _results(self, arrays: dict, start_position, n_steps: int, wall_s: float) -> dict:
+    def _results(self, arrays: dict, series: "_Series", start_position, n_steps: int,
+                 wall_s: float) -> dict:
         results = {
             "mujoco_steps": n_steps,
             "dem_substeps_per_step": self.coupler.substeps,
@@ -265,7 +292,8 @@ class TwinRun:
         results["n_particles"] = int(state.n)
         results["applied_impulse_Ns"] = self.coupler.applied_impulse_Ns.tolist()
         moved = np.linalg.norm(state.position_m - start_position, axis=1) > 2 * state.radius_m
-        mobilised = float(state.mass_kg[moved].sum())
+        results["displaced_mass_kg"] = float(state.mass_kg[moved].sum())
+        mobilised = float(state.mass_kg[self.thrown()].sum())
         results["mobilised_mass_kg"] = mobilised
         times = arrays["time_s"]
         loss = {}
@@ -278,9 +306,17 @@ class TwinRun:
                 loss[name][w.name] = {"start_mass_kg": start, "end_mass_kg": end,
                                       "loss_fraction": (start - end) / start if start > 0 else 0.0}
         results["loss_per_phase"] = loss
-        if self.config.collection_volume is not None:
-            collected = float(arrays[f"volume.{self.config.collection_volume}.mass_kg"][-1])
+        name = self.config.collection_volume
+        if name is not None:
+            from twin.collection_studies import retained_mass_kg
+
+            in_box = float(series.volume_masses_kg()[series.volume_names.index(name)])
+            retained = retained_mass_kg(self, self.config.volumes[name].mesh)
+            collected = in_box if retained is None else retained
+            results[f"in_{name}_box_mass_kg"] = in_box
             results["collected_mass_kg"] = collected
+            results["collected_rule"] = ("in the volume" if retained is None else
+                                         "retained by the cup (cannot_leave)")
             results["collection_efficiency"] = collected / mobilised if mobilised > 0 else 0.0
         return results
 
@@ -323,14 +359,21 @@ class _Series:
                 inside = s.region_id[s.status == IN_REGION]
                 self.regions[k] = np.bincount(inside, minlength=len(self.region_names))
             if self.volume_names:
-                position, quaternion, _, _ = run.coupler.frames()
-                for j, (mesh, (lo, hi)) in enumerate(zip(self.volume_mesh, self.volume_box)):
-                    rotation = np.zeros(9)
-                    mujoco.mju_quat2Mat(rotation, quaternion[mesh])
-                    local = (s.position_m - position[mesh]) @ rotation.reshape(3, 3)
-                    inside = np.all((local >= lo) & (local <= hi), axis=1)
-                    self.volumes[k, j] = s.mass_kg[inside].sum()
+                self.volumes[k] = self.volume_masses_kg()
         self.n += 1
+
+    def volume_masses_kg(self) -> np.ndarray:
+        """Particle mass (kg) inside each carried volume's box now ``[n_volumes]``."""
+        s = self.run.sim.state
+        out = np.zeros(len(self.volume_names))
+        position, quaternion, _, _ = self.run.coupler.frames()
+        for j, (mesh, (lo, hi)) in enumerate(zip(self.volume_mesh, self.volume_box)):
+            rotation = np.zeros(9)
+            mujoco.mju_quat2Mat(rotation, quaternion[mesh])
+            local = (s.position_m - position[mesh]) @ rotation.reshape(3, 3)
+            inside = np.all((local >= lo) & (local <= hi), axis=1)
+            out[j] = s.mass_kg[inside].sum()
+        return out
 
     BUFFERS = ("time_s", "qpos", "qvel", "sensors", "wrench", "footpads", "regions", "status",
                "volumes")
