@@ -58,7 +58,7 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
     reaction = pair_out.reaction
     near_planes = pair_out.near_planes
     planes_stale = pair_out.planes_stale[0] != 0
-    skin_m = pair_out.skin_m[0]
+    margin_m = pair_out.margin_m
     split = pair_out.split
     block = block_size(n)
     for blk in prange((n + block - 1) // block):
@@ -187,7 +187,7 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                         gap = ((xi - plane_point_m[p, 0]) * plane_normal[p, 0]
                                + (yi - plane_point_m[p, 1]) * plane_normal[p, 1]
                                + (zi - plane_point_m[p, 2]) * plane_normal[p, 2])
-                        if gap < ri + skin_m:
+                        if gap < ri + 2.0 * margin_m[i]:
                             near |= np.int64(1) << p
                     near_planes[i] = near
                 visit = near_planes[i] | plane_mask[i]

@@ -6,11 +6,12 @@ kick, the status codes of :mod:`dem.status`) and ``first_blowup`` (the NaN and o
 Particles that are not active (out of the domain) are frozen.
 
 The compiled step loop (:mod:`dem.stepper`) uses the fused forms ``kick_drift_moved`` (which also
-returns the largest displacement since the neighbour build) and ``kick_status_blowup`` (which
-also finds the first blown-up particle): one pass over the particles instead of two, and no
-serial pass. Both reduce per fixed chunk of ``CHUNK`` particles into a caller's scratch, then
-over the chunks in order, with plain loops, so that the results do not depend on the thread
-count. All forms share the per-particle updates below, so they give the same bits.
+returns how far the displacements since the neighbour build exceed the margins) and
+``kick_status_blowup`` (which also finds the first blown-up particle): one pass over the particles
+instead of two, and no serial pass. Both reduce per fixed chunk of ``CHUNK`` particles into a
+caller's scratch, then over the chunks in order, with plain loops, so that the results do not
+depend on the thread count. All forms share the per-particle updates below, so they give the same
+bits.
 """
 
 import math
@@ -90,9 +91,11 @@ def kick_drift(position_m, velocity_mps, angular_velocity_radps, force_N, torque
 
 @njit(cache=True, parallel=True)
 def kick_drift_moved(position_m, velocity_mps, angular_velocity_radps, force_N, torque_Nm,
-                     mass_kg, inertia_kgm2, active, dt_s, reference_m, chunk_worst):
-    """``kick_drift``, then the largest squared displacement of an active particle from
-    `reference_m` (m²); `chunk_worst`: float64 scratch of at least ceil(n / CHUNK) entries."""
+                     mass_kg, inertia_kgm2, active, dt_s, reference_m, margin2_m2, chunk_worst):
+    """``kick_drift``, then the largest excess d_i² - s_i² of an active particle's squared
+    displacement from `reference_m` over its squared margin `margin2_m2`, or 0 (m²; as
+    ``dem.neighbours.max_excess2``); `chunk_worst`: float64 scratch of at least ceil(n / CHUNK)
+    entries."""
     n = position_m.shape[0]
     n_chunks = (n + CHUNK - 1) // CHUNK
     for c in prange(n_chunks):
@@ -106,9 +109,9 @@ def kick_drift_moved(position_m, velocity_mps, angular_velocity_radps, force_N, 
             dx = position_m[i, 0] - reference_m[i, 0]
             dy = position_m[i, 1] - reference_m[i, 1]
             dz = position_m[i, 2] - reference_m[i, 2]
-            d2 = dx * dx + dy * dy + dz * dz
-            if d2 > worst:
-                worst = d2
+            excess = dx * dx + dy * dy + dz * dz - margin2_m2[i]
+            if excess > worst:
+                worst = excess
         chunk_worst[c] = worst
     worst = 0.0
     for c in range(n_chunks):

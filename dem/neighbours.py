@@ -9,12 +9,18 @@ front to back. Each pair is evaluated once, from its lower index. The force kern
 once, a pair crossing into a later block (the tail ``split[i]:start[i + 1]`` of a row) stores it,
 and the reverse index of the crossing pairs (``cross_start``, ``cross_pair``) lets a second pass
 gather them by j. ``reverse_start[n+1]`` with ``reverse_slot[P]`` lists every pair by its second
-member j (slots i * capacity + b of ``neighbours``, i increasing) for other pair terms. A pair is
-listed when its gap is below the skin ``|x_i - x_j| < R_i + R_j + skin``; the list stays valid
-until some particle has moved more than skin/2 since the build (``max_displacement2``). A rebuild
-remaps the history of every pair still listed by a merge of the old and new sorted rows; pairs no
-longer listed are more than a skin apart, so not in contact, and their history is zero anyway.
-When a row would exceed the capacity, ``build`` grows it and builds again.
+member j (slots i * capacity + b of ``neighbours``, i increasing) for other pair terms.
+
+Each particle has a margin s_i, a pair is listed when ``|x_i - x_j| < R_i + R_j + s_i + s_j``, and
+the list stays valid until some particle has moved more than its margin since the build
+(``max_excess2``): an unlisted pair can then not touch. The margin is skin/2, or for a particle
+moving at speed v at the build ``v LOOKAHEAD_STEPS dt`` up to ``MAX_MARGIN_RADII`` R_max: a few
+grains thrown at 15 m/s would otherwise force a rebuild every 2-3 steps (measured on the Dual-Rasp
+studies). The rows of these wide particles are filled by a serial pass (``_fill_wide``) that
+searches as many cells as their reach needs. A rebuild remaps the history of every pair still
+listed by a merge of the old and new sorted rows; pairs no longer listed are not in contact, and
+their history is zero anyway. Which extra (not touching) pairs are listed changes no result. When a
+row would exceed the capacity, ``build`` grows it and builds again.
 """
 
 from __future__ import annotations
@@ -35,19 +41,46 @@ for a gather pass. Few blocks keep that crossing share small (blocks are slabs o
 order); the count is fixed so that the sums do not depend on the thread count."""
 
 
+LOOKAHEAD_STEPS = 50
+"""A particle's margin covers this many steps at its speed at the build (at least skin/2)."""
+
+MAX_MARGIN_RADII = 2.0
+"""Largest margin, in largest radii: bounds the rows of fast particles inside a dense bed."""
+
+
 @njit(cache=True)
-def max_displacement2(position_m, reference_m, active):
-    """Largest squared displacement of an active particle since the reference positions (m²)."""
+def max_excess2(position_m, reference_m, margin2_m2, active):
+    """Largest excess d_i² - s_i² of an active particle's squared displacement since the
+    reference positions over its squared margin (m²), or 0: the list is stale if positive."""
     worst = 0.0
     for i in range(position_m.shape[0]):
         if active[i]:
             dx = position_m[i, 0] - reference_m[i, 0]
             dy = position_m[i, 1] - reference_m[i, 1]
             dz = position_m[i, 2] - reference_m[i, 2]
-            d2 = dx * dx + dy * dy + dz * dz
-            if d2 > worst:
-                worst = d2
+            excess = dx * dx + dy * dy + dz * dz - margin2_m2[i]
+            if excess > worst:
+                worst = excess
     return worst
+
+
+@njit(cache=True)
+def _set_margins(velocity_mps, active, half_skin_m, lookahead_s, max_margin_m, margin_m,
+                 margin2_m2):
+    """Margin of each particle: max(skin/2, min(|v| lookahead, max_margin)) (inactive: skin/2).
+    Returns the number of wide particles (margin above skin/2)."""
+    wide = 0
+    for i in range(margin_m.shape[0]):
+        s = half_skin_m
+        if active[i]:
+            v = math.sqrt(velocity_mps[i, 0] ** 2 + velocity_mps[i, 1] ** 2
+                          + velocity_mps[i, 2] ** 2)
+            s = max(half_skin_m, min(v * lookahead_s, max_margin_m))
+        if s > half_skin_m:
+            wide += 1
+        margin_m[i] = s
+        margin2_m2[i] = s * s
+    return wide
 
 
 @njit(cache=True)
@@ -105,16 +138,31 @@ def _cell_index(position_m, i, lo, cell_m, dims):
     return (cx * dims[1] + cy) * dims[2] + cz
 
 
+@njit(cache=True)
+def _insert(neighbours, count, i, j):
+    """Add j to row i, keeping it sorted; a row past capacity only counts."""
+    m = count[i]
+    if m < neighbours.shape[1]:
+        p = m
+        while p > 0 and neighbours[i, p - 1] > j:
+            neighbours[i, p] = neighbours[i, p - 1]
+            p -= 1
+        neighbours[i, p] = j
+    count[i] = m + 1
+
+
 @njit(cache=True, parallel=True)
-def _fill_rows(position_m, radius_m, active, skin_m, lo, cell_m, dims, cell_start,
+def _fill_rows(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, dims, cell_start,
                cell_particles, neighbours, count):
-    """Fill each active row with the sorted indices within reach; rows past capacity keep
-    counting (``count[i]`` > capacity) without writing."""
+    """Fill each active row with the sorted indices within reach, leaving out wide particles
+    (margin above skin/2: ``_fill_wide`` adds their pairs); rows past capacity keep counting
+    (``count[i]`` > capacity) without writing."""
     n = position_m.shape[0]
     capacity = neighbours.shape[1]
+    half_skin_m = 0.5 * skin_m
     for i in prange(n):
         count[i] = 0
-        if not active[i]:
+        if not active[i] or margin_m[i] > half_skin_m:
             continue
         cx = min(int((position_m[i, 0] - lo[0]) / cell_m), dims[0] - 1)
         cy = min(int((position_m[i, 1] - lo[1]) / cell_m), dims[1] - 1)
@@ -126,22 +174,57 @@ def _fill_rows(position_m, radius_m, active, skin_m, lo, cell_m, dims, cell_star
                     c = (ax * dims[1] + ay) * dims[2] + az
                     for idx in range(cell_start[c], cell_start[c + 1]):
                         j = cell_particles[idx]
-                        if j <= i:
+                        if j <= i or margin_m[j] > half_skin_m:
                             continue
                         dx = position_m[i, 0] - position_m[j, 0]
                         dy = position_m[i, 1] - position_m[j, 1]
                         dz = position_m[i, 2] - position_m[j, 2]
                         reach = radius_m[i] + radius_m[j] + skin_m
                         if dx * dx + dy * dy + dz * dz < reach * reach:
-                            if m < capacity:
-                                # insertion keeps the row sorted by j
-                                p = m
+                            if m < capacity:  # written out: a helper taking arrays costs
+                                p = m         # reference counting in a parallel loop
                                 while p > 0 and neighbours[i, p - 1] > j:
                                     neighbours[i, p] = neighbours[i, p - 1]
                                     p -= 1
                                 neighbours[i, p] = j
                             m += 1
         count[i] = m
+
+
+@njit(cache=True)
+def _fill_wide(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, dims, cell_start,
+               cell_particles, neighbours, count):
+    """Add every pair with a wide particle w (margin above skin/2) within reach R_w + R_j + s_w
+    + s_j to row min(w, j), searching as many cells around w as the largest reach needs."""
+    n = position_m.shape[0]
+    half_skin_m = 0.5 * skin_m
+    r_max = 0.0
+    s_max = 0.0
+    for i in range(n):
+        if active[i]:
+            r_max = max(r_max, radius_m[i])
+            s_max = max(s_max, margin_m[i])
+    for w in range(n):
+        if not active[w] or margin_m[w] <= half_skin_m:
+            continue
+        k = int((radius_m[w] + r_max + margin_m[w] + s_max) / cell_m) + 1
+        cx = min(int((position_m[w, 0] - lo[0]) / cell_m), dims[0] - 1)
+        cy = min(int((position_m[w, 1] - lo[1]) / cell_m), dims[1] - 1)
+        cz = min(int((position_m[w, 2] - lo[2]) / cell_m), dims[2] - 1)
+        for ax in range(max(cx - k, 0), min(cx + k + 1, dims[0])):
+            for ay in range(max(cy - k, 0), min(cy + k + 1, dims[1])):
+                for az in range(max(cz - k, 0), min(cz + k + 1, dims[2])):
+                    c = (ax * dims[1] + ay) * dims[2] + az
+                    for idx in range(cell_start[c], cell_start[c + 1]):
+                        j = cell_particles[idx]
+                        if j == w or (j < w and margin_m[j] > half_skin_m):
+                            continue  # a pair of two wide particles is added from the first
+                        dx = position_m[w, 0] - position_m[j, 0]
+                        dy = position_m[w, 1] - position_m[j, 1]
+                        dz = position_m[w, 2] - position_m[j, 2]
+                        reach = radius_m[w] + radius_m[j] + (margin_m[w] + margin_m[j])
+                        if dx * dx + dy * dy + dz * dz < reach * reach:
+                            _insert(neighbours, count, min(w, j), max(w, j))
 
 
 @njit(cache=True)
@@ -249,10 +332,10 @@ class PairTable(NamedTuple):
             only: force (N) and torque (N m) of the pair on j, its overlap (m; 0 when not in
             contact) and smaller radius (m).
         near_planes: [n] int64, bit p set when plane p was within reach of particle i at the
-            build (gap below R_i + skin); the kernels visit only these planes (and those with
+            build (gap below R_i + 2 s_i); the kernels visit only these planes (and those with
             history).
         planes_stale: [1] int64, 1 until a kernel has filled ``near_planes`` after a build.
-        skin_m: [1] float64, the skin.
+        margin_m: [n] float64, the margin s_i of each particle at the build (m).
     """
 
     start: np.ndarray
@@ -263,7 +346,7 @@ class PairTable(NamedTuple):
     reaction: np.ndarray
     near_planes: np.ndarray
     planes_stale: np.ndarray
-    skin_m: np.ndarray
+    margin_m: np.ndarray
 
 
 class NeighbourList:
@@ -277,17 +360,26 @@ class NeighbourList:
         shear, roll: [P, 3] tangential and rolling history of each listed pair, in the order of
             ``pair_out.partner`` (row by row).
         pair_out: the ``PairTable`` the force kernels walk.
+        margin_m, margin2_m2: [n] margin s_i of each particle (m) and its square (m²).
+        reference_m: [n, 3] positions at the build.
 
     Args:
         n: number of particles.
-        skin_m: Verlet skin (m); pairs with a gap below it are listed.
+        skin_m: Verlet skin (m); pairs with a gap below it are listed (twice the least margin).
         max_radius_m: largest particle radius (m); cells have edge 2 R_max + skin.
         capacity: initial row capacity.
+        dt_s: time step (s); a moving particle's margin covers ``LOOKAHEAD_STEPS`` of them
+            (0: every margin is skin/2).
     """
 
-    def __init__(self, n: int, skin_m: float, max_radius_m: float, capacity: int = 10):
+    def __init__(self, n: int, skin_m: float, max_radius_m: float, capacity: int = 10,
+                 dt_s: float = 0.0):
         self.skin_m = float(skin_m)
         self.cell_m = 2.0 * float(max_radius_m) + self.skin_m
+        self.lookahead_s = LOOKAHEAD_STEPS * float(dt_s)
+        self.max_margin_m = max(MAX_MARGIN_RADII * float(max_radius_m), 0.5 * self.skin_m)
+        self.margin_m = np.full(n, 0.5 * self.skin_m)
+        self.margin2_m2 = self.margin_m**2
         self.max_cells = max(8 * n, 1024)
         self.rebuilds = 0
         self.capacity = int(capacity)
@@ -301,21 +393,32 @@ class NeighbourList:
         self.pair_out = PairTable(np.zeros(n + 1, np.int64), np.zeros(0, np.int32),
                                   np.zeros(n, np.int64), np.zeros(n + 1, np.int64),
                                   np.zeros(0, np.int32), np.zeros((0, 8)), np.zeros(n, np.int64),
-                                  np.ones(1, np.int64), np.array([self.skin_m]))
+                                  np.ones(1, np.int64), self.margin_m)
 
     def needs_rebuild(self, position_m: np.ndarray, active: np.ndarray) -> bool:
-        """True once some active particle moved more than skin/2 since the last build."""
-        return max_displacement2(position_m, self.reference_m, active) > (0.5 * self.skin_m) ** 2
+        """True once some active particle moved more than its margin since the last build."""
+        return max_excess2(position_m, self.reference_m, self.margin2_m2, active) > 0.0
 
-    def build(self, position_m, radius_m, active) -> None:
-        """Rebuild the rows, growing the capacity until they fit, and carry the history over."""
+    def build(self, position_m, radius_m, active, velocity_mps=None) -> None:
+        """Rebuild the rows, growing the capacity until they fit, and carry the history over;
+        margins from `velocity_mps` (None: skin/2 for all)."""
         n = len(radius_m)
+        wide = 0
+        if velocity_mps is not None and self.lookahead_s > 0.0:
+            wide = _set_margins(velocity_mps, active, 0.5 * self.skin_m, self.lookahead_s,
+                                self.max_margin_m, self.margin_m, self.margin2_m2)
+        else:
+            self.margin_m[:] = 0.5 * self.skin_m
+            self.margin2_m2[:] = self.margin_m**2
         while True:
             grid = _bin_particles(position_m, active, self.cell_m, self.max_cells)
             if self.neighbours.shape[1] != self.capacity:
                 self.neighbours = np.empty((n, self.capacity), np.int32)
-            _fill_rows(position_m, radius_m, active, self.skin_m, *grid, self.neighbours,
-                       self.count)
+            _fill_rows(position_m, radius_m, active, self.skin_m, self.margin_m, *grid,
+                       self.neighbours, self.count)
+            if wide:
+                _fill_wide(position_m, radius_m, active, self.skin_m, self.margin_m, *grid,
+                           self.neighbours, self.count)
             longest = _row_max(self.count)
             if longest <= self.capacity:
                 break
@@ -325,7 +428,7 @@ class NeighbourList:
         table = PairTable(np.empty(n + 1, np.int64), np.empty(pairs, np.int32), old.split,
                           old.cross_start, np.empty(pairs, np.int32),
                           old.reaction if len(old.reaction) == pairs else np.zeros((pairs, 8)),
-                          old.near_planes, np.ones(1, np.int64), old.skin_m)
+                          old.near_planes, np.ones(1, np.int64), self.margin_m)
         self.reverse_slot = np.empty(pairs, np.int64)
         _compact(self.neighbours, self.count, table.start, table.partner, table.split,
                  self.reverse_start, self.reverse_slot, table.cross_start, table.cross_pair)

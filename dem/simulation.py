@@ -86,8 +86,10 @@ class Simulation:
         self.active = self.state.status != OUT_OF_DOMAIN
         self.overlap_ratio = np.zeros(n)
         self.max_radius_m = float(self.state.radius_m.max())
-        self.neighbours = NeighbourList(n, config.skin_ratio * self.max_radius_m, self.max_radius_m)
-        self.neighbours.build(self.state.position_m, self.state.radius_m, self.active)
+        self.neighbours = NeighbourList(n, config.skin_ratio * self.max_radius_m, self.max_radius_m,
+                                        dt_s=self.dt_s)
+        self.neighbours.build(self.state.position_m, self.state.radius_m, self.active,
+                              self.state.velocity_mps)
         self._pack_meshes()
         self.terms: list[ForceTerm] = []
         effects.attach(self, config.effects)
@@ -356,7 +358,7 @@ class Simulation:
         kick_drift(*self._args_state(), dt)
         self.mesh_set.advance(dt)
         if self.neighbours.needs_rebuild(s.position_m, self.active):
-            self.neighbours.build(s.position_m, s.radius_m, self.active)
+            self.neighbours.build(s.position_m, s.radius_m, self.active, s.velocity_mps)
         self._evaluate_forces(dt)
         self._kick_status()
         self.step_count += 1
@@ -381,15 +383,15 @@ class Simulation:
                 s.radius_m, s.mass_kg, s.inertia_kgm2, s.material_id, self.active, s.status,
                 s.region_id, s.contact_count, s.force_N, s.torque_Nm, self.overlap_ratio,
                 gravity, nl.neighbours, nl.count, nl.shear, nl.roll, nl.reverse_start,
-                nl.reverse_slot, nl.pair_out, nl.reference_m,
-                (0.5 * nl.skin_m) ** 2, self.plane_point_m, self.plane_normal,
+                nl.reverse_slot, nl.pair_out, nl.reference_m, nl.margin2_m2,
+                self.plane_point_m, self.plane_normal,
                 self.plane_material, self.plane_shear, self.plane_roll, self.plane_mask,
                 self.tables.pair_params, *self._mesh_args(), self.domain_m, self.region_m,
                 self.config.blowup_overlap_ratio, self.dt_s)
             self.step_count += done
             n_steps -= done
             if code == stepper.NEED_REBUILD:
-                nl.build(s.position_m, s.radius_m, self.active)
+                nl.build(s.position_m, s.radius_m, self.active, s.velocity_mps)
                 resume = True
             elif code != stepper.DONE:
                 self._raise_blowup(code, particle)
@@ -432,7 +434,8 @@ class Simulation:
         touched = np.any(self.plane_shear != 0, axis=2) | np.any(self.plane_roll != 0, axis=2)
         bits = np.left_shift(1, np.arange(touched.shape[1], dtype=np.int64))
         self.plane_mask[:] = (touched * bits).sum(axis=1)
-        self.neighbours.build(self.state.position_m, self.state.radius_m, self.active)
+        self.neighbours.build(self.state.position_m, self.state.radius_m, self.active,
+                              self.state.velocity_mps)
         self.neighbours.set_history(data["pair_i"], data["pair_j"], data["pair_shear"],
                                     data["pair_roll"])
         self.mesh_set.restore({k[5:]: v for k, v in data.items() if k.startswith("mesh.")})

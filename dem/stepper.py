@@ -25,7 +25,7 @@ BLOWUP_OVERLAP = 3
 def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_velocity_radps,
               radius_m, mass_kg, inertia_kgm2, material_id, active, status, region_id,
               contact_count, force_N, torque_Nm, overlap_ratio, gravity_mps2, neighbours, count,
-              shear, roll, reverse_start, reverse_slot, pair_out, reference_m, half_skin2,
+              shear, roll, reverse_start, reverse_slot, pair_out, reference_m, margin2_m2,
               plane_point_m, plane_normal, plane_material, plane_shear, plane_roll, plane_mask,
               pair_params, n_meshes, mesh_geometry, mesh_motion, mesh_history, mesh_wrench,
               domain_m, region_m, max_overlap_ratio, dt_s):
@@ -44,12 +44,12 @@ def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_vel
     chunk_first = np.empty(2 * n_chunks, np.int64)
     for s in range(n_steps):
         if not (s == 0 and resume_after_drift):
-            moved2 = kick_drift_moved(position_m, velocity_mps, angular_velocity_radps, force_N,
+            excess = kick_drift_moved(position_m, velocity_mps, angular_velocity_radps, force_N,
                                       torque_Nm, mass_kg, inertia_kgm2, active, dt_s,
-                                      reference_m, chunk_worst)
+                                      reference_m, margin2_m2, chunk_worst)
             if n_meshes > 0:
                 advance_poses(mesh_motion, dt_s)
-            if moved2 > half_skin2:
+            if excess > 0.0:
                 return s, NEED_REBUILD, -1
         pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
                     material_id, active, gravity_mps2, neighbours, count, shear, roll,

@@ -2,13 +2,15 @@
 
 import numpy as np
 
-from dem.neighbours import NeighbourList
+from dem.neighbours import LOOKAHEAD_STEPS, MAX_MARGIN_RADII, NeighbourList
 
 
-def brute_force_pairs(position, radius, skin, active):
-    """All (i, j), i < j, with |x_i - x_j| < R_i + R_j + skin, by the O(N²) definition."""
+def brute_force_pairs(position, radius, skin, active, margin=None):
+    """All (i, j), i < j, with |x_i - x_j| < R_i + R_j + s_i + s_j (margins s, default skin/2),
+    by the O(N²) definition."""
     d = np.linalg.norm(position[:, None, :] - position[None, :, :], axis=2)
-    reach = radius[:, None] + radius[None, :] + skin
+    margin = np.full(len(radius), 0.5 * skin) if margin is None else margin
+    reach = radius[:, None] + radius[None, :] + (margin[:, None] + margin[None, :])
     both = active[:, None] & active[None, :]
     i, j = np.nonzero(np.triu((d < reach) & both, k=1))
     return np.stack([i, j], axis=1)
@@ -80,3 +82,34 @@ def test_history_survives_rebuild_and_moves_with_the_pair():
                 p = nl.pair_out.start[i] + b
                 assert not nl.shear[p].any() and not nl.roll[p].any()
     assert kept > 0.5 * len(rows)  # most pairs survive the shift
+
+
+def test_fast_particles_get_wide_margins_and_the_list_holds_until_one_is_used_up():
+    position, radius = cloud()
+    active = np.ones(len(radius), bool)
+    active[::11] = False
+    rng = np.random.default_rng(2)
+    velocity = np.zeros_like(position)
+    fast = np.arange(0, len(radius), 7)
+    velocity[fast] = rng.normal(size=(len(fast), 3)) * 8.0  # a few at 1-30 m/s, as thrown grains
+    skin, dt = 0.15e-3, 2e-6
+    nl = NeighbourList(len(radius), skin, radius.max(), dt_s=dt)
+    nl.build(position, radius, active, velocity)
+    speed = np.linalg.norm(velocity, axis=1)
+    margin = np.where(active, np.clip(speed * LOOKAHEAD_STEPS * dt, 0.5 * skin,
+                                      MAX_MARGIN_RADII * radius.max()), 0.5 * skin)
+    np.testing.assert_allclose(nl.margin_m, margin, rtol=1e-15)
+    assert (margin == MAX_MARGIN_RADII * radius.max()).any()  # some margins are capped
+    assert (nl.margin_m > 0.5 * skin).sum() > 50
+    np.testing.assert_array_equal(nl.pairs(),
+                                  brute_force_pairs(position, radius, skin, active, margin))
+    for i in range(len(radius)):
+        row = nl.neighbours[i, : nl.count[i]]
+        assert np.all(np.diff(row) > 0) and np.all(row > i)
+    # valid while every particle stays within its margin, stale once one leaves it
+    direction = rng.normal(size=position.shape)
+    direction /= np.linalg.norm(direction, axis=1)[:, None]
+    moved = position + 0.99 * margin[:, None] * direction
+    assert not nl.needs_rebuild(moved, active)
+    moved[fast[1]] = position[fast[1]] + 1.01 * margin[fast[1]] * direction[fast[1]]
+    assert nl.needs_rebuild(moved, active)

@@ -67,6 +67,22 @@ def test_same_input_is_bit_identical_and_paths_agree():
     np.testing.assert_array_equal(final_state(a), final_state(c))
 
 
+def test_wide_margins_of_fast_particles_change_no_bit_and_save_rebuilds():
+    raw = heap(n_side=6, layers=3)
+    for k, p in enumerate(raw["particles"]["explicit"][-6:]):  # thrown into the pile
+        p["position_m"][2] += 4 * R
+        p["velocity_mps"] = [(-1) ** k * 3.0, 2.0, -8.0]
+    wide, fixed = (Simulation.from_dict(raw, seed=1) for _ in range(2))
+    fixed.neighbours.lookahead_s = 0.0  # every margin skin/2: the plain Verlet list
+    fixed.neighbours.build(fixed.state.position_m, fixed.state.radius_m, fixed.active)
+    for sim in (wide, fixed):
+        sim.step(600)
+    np.testing.assert_array_equal(final_state(wide), final_state(fixed))
+    np.testing.assert_array_equal(wide.state.force_N, fixed.state.force_N)
+    # grains at ~9 m/s use up skin/2 = 0.075 mm in about 3 steps of 3 µs (measured: 135 vs 17)
+    assert fixed.neighbours.rebuilds > 1.5 * wide.neighbours.rebuilds
+
+
 def test_checkpoint_restore_continues_bit_for_bit():
     straight = Simulation.from_dict(heap())
     straight.step(1200)
