@@ -1,4 +1,4 @@
-"""Half Verlet neighbour lists from linked cells, with per-pair contact history across rebuilds.
+"""Half Verlet neighbour lists from hashed linked cells, with per-pair contact history across rebuilds.
 
 A build fills row i of ``neighbours[n, capacity]`` (int32 indices j > i, sorted, the first
 ``count[i]`` valid), then compacts the rows into the ``PairTable`` the force kernel walks (CSR:
@@ -83,59 +83,67 @@ def _set_margins(velocity_mps, active, half_skin_m, lookahead_s, max_margin_m, m
     return wide
 
 
+@njit(cache=True, inline="always")
+def _cell_key(cx, cy, cz):
+    """One int64 per cell; distinct for the cells of any cube less than 2**20 cells wide."""
+    return cx * 4398046511104 + cy * 2097152 + cz
+
+
+@njit(cache=True, inline="always")
+def _bucket(cx, cy, cz, mask):
+    """Hash-table bucket of cell (cx, cy, cz) (Teschner et al. 2003)."""
+    return ((cx * 73856093) ^ (cy * 19349663) ^ (cz * 83492791)) & mask
+
+
 @njit(cache=True)
-def _bin_particles(position_m, active, cell_m, max_cells):
-    """Counting sort of the active particles into a grid of cubic cells of edge >= `cell_m`.
+def _bin_particles(position_m, active, cell_m):
+    """Counting sort of the active particles into the buckets of a hash table of cubic cells of
+    edge `cell_m` (at least twice as many buckets as particles, so that grains thrown far from
+    the bed cost no empty cells and never coarsen the cells).
 
     Returns:
-        (lo[3], cell_m, dims[3], cell_start[cells + 1], cell_particles[n_active]).
+        (lo[3], cell_m, mask, cell_start[buckets + 1], cell_particles[n_active],
+        cell_keys[n_active]): cell (cx, cy, cz) = floor((x - lo) / cell_m) is in bucket
+        ``_bucket(cx, cy, cz, mask)``; ``cell_keys`` tells the particles of colliding cells apart.
     """
     n = position_m.shape[0]
     lo = np.full(3, np.inf)
-    hi = np.full(3, -np.inf)
+    n_active = 0
     for i in range(n):
         if active[i]:
+            n_active += 1
             for k in range(3):
                 lo[k] = min(lo[k], position_m[i, k])
-                hi[k] = max(hi[k], position_m[i, k])
     for k in range(3):
-        if lo[k] > hi[k]:
+        if n_active == 0:
             lo[k] = 0.0
-            hi[k] = 0.0
-    dims = np.empty(3, np.int64)
-    while True:
-        total = 1
-        for k in range(3):
-            dims[k] = int((hi[k] - lo[k]) / cell_m) + 1
-            total *= dims[k]
-        if total <= max_cells:
-            break
-        cell_m *= 1.26  # sparse, spread-out particles: coarser cells keep the grid small
-    cell_of = np.empty(n, np.int64)
-    cell_start = np.zeros(total + 1, np.int64)
+    buckets = 1
+    while buckets < 2 * n_active:
+        buckets *= 2
+    mask = buckets - 1
+    key_of = np.empty(n, np.int64)
+    bucket_of = np.empty(n, np.int64)
+    cell_start = np.zeros(buckets + 1, np.int64)
     for i in range(n):
         if active[i]:
-            c = _cell_index(position_m, i, lo, cell_m, dims)
-            cell_of[i] = c
-            cell_start[c + 1] += 1
-    for c in range(total):
-        cell_start[c + 1] += cell_start[c]
+            cx = int((position_m[i, 0] - lo[0]) / cell_m)
+            cy = int((position_m[i, 1] - lo[1]) / cell_m)
+            cz = int((position_m[i, 2] - lo[2]) / cell_m)
+            key_of[i] = _cell_key(cx, cy, cz)
+            bucket_of[i] = _bucket(cx, cy, cz, mask)
+            cell_start[bucket_of[i] + 1] += 1
+    for b in range(buckets):
+        cell_start[b + 1] += cell_start[b]
     fill = cell_start[:-1].copy()
-    cell_particles = np.empty(cell_start[total], np.int64)
+    cell_particles = np.empty(n_active, np.int64)
+    cell_keys = np.empty(n_active, np.int64)
     for i in range(n):
         if active[i]:
-            c = cell_of[i]
-            cell_particles[fill[c]] = i
-            fill[c] += 1
-    return lo, cell_m, dims, cell_start, cell_particles
-
-
-@njit(cache=True)
-def _cell_index(position_m, i, lo, cell_m, dims):
-    cx = min(int((position_m[i, 0] - lo[0]) / cell_m), dims[0] - 1)
-    cy = min(int((position_m[i, 1] - lo[1]) / cell_m), dims[1] - 1)
-    cz = min(int((position_m[i, 2] - lo[2]) / cell_m), dims[2] - 1)
-    return (cx * dims[1] + cy) * dims[2] + cz
+            b = bucket_of[i]
+            cell_particles[fill[b]] = i
+            cell_keys[fill[b]] = key_of[i]
+            fill[b] += 1
+    return lo, cell_m, mask, cell_start, cell_particles, cell_keys
 
 
 @njit(cache=True)
@@ -152,8 +160,8 @@ def _insert(neighbours, count, i, j):
 
 
 @njit(cache=True, parallel=True)
-def _fill_rows(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, dims, cell_start,
-               cell_particles, neighbours, count):
+def _fill_rows(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, mask, cell_start,
+               cell_particles, cell_keys, neighbours, count):
     """Fill each active row with the sorted indices within reach, leaving out wide particles
     (margin above skin/2: ``_fill_wide`` adds their pairs); rows past capacity keep counting
     (``count[i]`` > capacity) without writing."""
@@ -164,17 +172,18 @@ def _fill_rows(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, dims,
         count[i] = 0
         if not active[i] or margin_m[i] > half_skin_m:
             continue
-        cx = min(int((position_m[i, 0] - lo[0]) / cell_m), dims[0] - 1)
-        cy = min(int((position_m[i, 1] - lo[1]) / cell_m), dims[1] - 1)
-        cz = min(int((position_m[i, 2] - lo[2]) / cell_m), dims[2] - 1)
+        cx = int((position_m[i, 0] - lo[0]) / cell_m)
+        cy = int((position_m[i, 1] - lo[1]) / cell_m)
+        cz = int((position_m[i, 2] - lo[2]) / cell_m)
         m = 0
-        for ax in range(max(cx - 1, 0), min(cx + 2, dims[0])):
-            for ay in range(max(cy - 1, 0), min(cy + 2, dims[1])):
-                for az in range(max(cz - 1, 0), min(cz + 2, dims[2])):
-                    c = (ax * dims[1] + ay) * dims[2] + az
-                    for idx in range(cell_start[c], cell_start[c + 1]):
+        for ax in range(cx - 1, cx + 2):
+            for ay in range(cy - 1, cy + 2):
+                for az in range(cz - 1, cz + 2):
+                    key = _cell_key(ax, ay, az)
+                    b = _bucket(ax, ay, az, mask)
+                    for idx in range(cell_start[b], cell_start[b + 1]):
                         j = cell_particles[idx]
-                        if j <= i or margin_m[j] > half_skin_m:
+                        if cell_keys[idx] != key or j <= i or margin_m[j] > half_skin_m:
                             continue
                         dx = position_m[i, 0] - position_m[j, 0]
                         dy = position_m[i, 1] - position_m[j, 1]
@@ -192,8 +201,8 @@ def _fill_rows(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, dims,
 
 
 @njit(cache=True)
-def _fill_wide(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, dims, cell_start,
-               cell_particles, neighbours, count):
+def _fill_wide(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, mask, cell_start,
+               cell_particles, cell_keys, neighbours, count):
     """Add every pair with a wide particle w (margin above skin/2) within reach R_w + R_j + s_w
     + s_j to row min(w, j), searching as many cells around w as the largest reach needs."""
     n = position_m.shape[0]
@@ -208,16 +217,17 @@ def _fill_wide(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, dims,
         if not active[w] or margin_m[w] <= half_skin_m:
             continue
         k = int((radius_m[w] + r_max + margin_m[w] + s_max) / cell_m) + 1
-        cx = min(int((position_m[w, 0] - lo[0]) / cell_m), dims[0] - 1)
-        cy = min(int((position_m[w, 1] - lo[1]) / cell_m), dims[1] - 1)
-        cz = min(int((position_m[w, 2] - lo[2]) / cell_m), dims[2] - 1)
-        for ax in range(max(cx - k, 0), min(cx + k + 1, dims[0])):
-            for ay in range(max(cy - k, 0), min(cy + k + 1, dims[1])):
-                for az in range(max(cz - k, 0), min(cz + k + 1, dims[2])):
-                    c = (ax * dims[1] + ay) * dims[2] + az
-                    for idx in range(cell_start[c], cell_start[c + 1]):
+        cx = int((position_m[w, 0] - lo[0]) / cell_m)
+        cy = int((position_m[w, 1] - lo[1]) / cell_m)
+        cz = int((position_m[w, 2] - lo[2]) / cell_m)
+        for ax in range(cx - k, cx + k + 1):
+            for ay in range(cy - k, cy + k + 1):
+                for az in range(cz - k, cz + k + 1):
+                    key = _cell_key(ax, ay, az)
+                    b = _bucket(ax, ay, az, mask)
+                    for idx in range(cell_start[b], cell_start[b + 1]):
                         j = cell_particles[idx]
-                        if j == w or (j < w and margin_m[j] > half_skin_m):
+                        if cell_keys[idx] != key or j == w or (j < w and margin_m[j] > half_skin_m):
                             continue  # a pair of two wide particles is added from the first
                         dx = position_m[w, 0] - position_m[j, 0]
                         dy = position_m[w, 1] - position_m[j, 1]
@@ -380,7 +390,6 @@ class NeighbourList:
         self.max_margin_m = max(MAX_MARGIN_RADII * float(max_radius_m), 0.5 * self.skin_m)
         self.margin_m = np.full(n, 0.5 * self.skin_m)
         self.margin2_m2 = self.margin_m**2
-        self.max_cells = max(8 * n, 1024)
         self.rebuilds = 0
         self.capacity = int(capacity)
         self.reference_m = np.zeros((n, 3))
@@ -411,7 +420,7 @@ class NeighbourList:
             self.margin_m[:] = 0.5 * self.skin_m
             self.margin2_m2[:] = self.margin_m**2
         while True:
-            grid = _bin_particles(position_m, active, self.cell_m, self.max_cells)
+            grid = _bin_particles(position_m, active, self.cell_m)
             if self.neighbours.shape[1] != self.capacity:
                 self.neighbours = np.empty((n, self.capacity), np.int32)
             _fill_rows(position_m, radius_m, active, self.skin_m, self.margin_m, *grid,
