@@ -90,33 +90,40 @@ def _cell_key(cx, cy, cz):
 
 
 @njit(cache=True, inline="always")
-def _bucket(cx, cy, cz, mask):
-    """Hash-table bucket of cell (cx, cy, cz) (Teschner et al. 2003)."""
-    return ((cx * 73856093) ^ (cy * 19349663) ^ (cz * 83492791)) & mask
+def _bucket(cx, cy, cz, ny, nz, mask):
+    """Hash-table bucket of cell (cx, cy, cz): its index in a grid of ny × nz columns, wrapped
+    (& mask), so that neighbouring cells of the bulk are neighbouring buckets."""
+    return ((cx * ny + cy) * nz + cz) & mask
 
 
 @njit(cache=True)
-def _bin_particles(position_m, active, cell_m):
+def _bin_particles(position_m, radius_m, margin_m, active, cell_m):
     """Counting sort of the active particles into the buckets of a hash table of cubic cells of
     edge `cell_m` (at least twice as many buckets as particles, so that grains thrown far from
     the bed cost no empty cells and never coarsen the cells).
 
     Returns:
-        (lo[3], cell_m, mask, cell_start[buckets + 1], cell_particles[n_active],
-        cell_keys[n_active]): cell (cx, cy, cz) = floor((x - lo) / cell_m) is in bucket
-        ``_bucket(cx, cy, cz, mask)``; ``cell_keys`` tells the particles of colliding cells apart.
+        (lo[3], cell_m, ny, nz, mask, cell_start[buckets + 1], cell_particles[n_active],
+        cell_keys[n_active], cell_points[n_active, 5]): cell (cx, cy, cz) = floor((x - lo) /
+        cell_m) is in bucket ``_bucket(cx, cy, cz, ny, nz, mask)``; ``cell_keys`` tells the
+        particles of colliding cells apart; ``cell_points`` holds x, y, z, radius and margin in
+        bucket order, read front to back by the search.
     """
     n = position_m.shape[0]
     lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
     n_active = 0
     for i in range(n):
         if active[i]:
             n_active += 1
             for k in range(3):
                 lo[k] = min(lo[k], position_m[i, k])
-    for k in range(3):
-        if n_active == 0:
-            lo[k] = 0.0
+                hi[k] = max(hi[k], position_m[i, k])
+    if n_active == 0:
+        lo[:] = 0.0
+        hi[:] = 0.0
+    ny = int((hi[1] - lo[1]) / cell_m) + 1
+    nz = int((hi[2] - lo[2]) / cell_m) + 1
     buckets = 1
     while buckets < 2 * n_active:
         buckets *= 2
@@ -130,20 +137,25 @@ def _bin_particles(position_m, active, cell_m):
             cy = int((position_m[i, 1] - lo[1]) / cell_m)
             cz = int((position_m[i, 2] - lo[2]) / cell_m)
             key_of[i] = _cell_key(cx, cy, cz)
-            bucket_of[i] = _bucket(cx, cy, cz, mask)
+            bucket_of[i] = _bucket(cx, cy, cz, ny, nz, mask)
             cell_start[bucket_of[i] + 1] += 1
     for b in range(buckets):
         cell_start[b + 1] += cell_start[b]
     fill = cell_start[:-1].copy()
     cell_particles = np.empty(n_active, np.int64)
     cell_keys = np.empty(n_active, np.int64)
+    cell_points = np.empty((n_active, 5))
     for i in range(n):
         if active[i]:
-            b = bucket_of[i]
-            cell_particles[fill[b]] = i
-            cell_keys[fill[b]] = key_of[i]
-            fill[b] += 1
-    return lo, cell_m, mask, cell_start, cell_particles, cell_keys
+            f = fill[bucket_of[i]]
+            cell_particles[f] = i
+            cell_keys[f] = key_of[i]
+            for k in range(3):
+                cell_points[f, k] = position_m[i, k]
+            cell_points[f, 3] = radius_m[i]
+            cell_points[f, 4] = margin_m[i]
+            fill[bucket_of[i]] += 1
+    return lo, cell_m, ny, nz, mask, cell_start, cell_particles, cell_keys, cell_points
 
 
 @njit(cache=True)
@@ -160,36 +172,45 @@ def _insert(neighbours, count, i, j):
 
 
 @njit(cache=True, parallel=True)
-def _fill_rows(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, mask, cell_start,
-               cell_particles, cell_keys, neighbours, count):
+def _fill_rows(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, ny, nz, mask,
+               cell_start, cell_particles, cell_keys, cell_points, neighbours, count):
     """Fill each active row with the sorted indices within reach, leaving out wide particles
     (margin above skin/2: ``_fill_wide`` adds their pairs); rows past capacity keep counting
-    (``count[i]`` > capacity) without writing."""
-    n = position_m.shape[0]
+    (``count[i]`` > capacity) without writing. The candidate test is one branch (``&``, not
+    ``and``): j > i alone would be a coin toss for the branch predictor."""
     capacity = neighbours.shape[1]
     half_skin_m = 0.5 * skin_m
-    for i in prange(n):
+    for i in prange(position_m.shape[0]):
         count[i] = 0
         if not active[i] or margin_m[i] > half_skin_m:
             continue
-        cx = int((position_m[i, 0] - lo[0]) / cell_m)
-        cy = int((position_m[i, 1] - lo[1]) / cell_m)
-        cz = int((position_m[i, 2] - lo[2]) / cell_m)
+        xi = position_m[i, 0]
+        yi = position_m[i, 1]
+        zi = position_m[i, 2]
+        ri = radius_m[i]
+        cx = int((xi - lo[0]) / cell_m)
+        cy = int((yi - lo[1]) / cell_m)
+        cz = int((zi - lo[2]) / cell_m)
         m = 0
         for ax in range(cx - 1, cx + 2):
             for ay in range(cy - 1, cy + 2):
-                for az in range(cz - 1, cz + 2):
-                    key = _cell_key(ax, ay, az)
-                    b = _bucket(ax, ay, az, mask)
-                    for idx in range(cell_start[b], cell_start[b + 1]):
+                # cells z - 1, z, z + 1 of a column are consecutive buckets: one scan (two
+                # where the table wraps between them), keys within 1 of the middle cell's
+                key = _cell_key(ax, ay, cz)
+                b0 = _bucket(ax, ay, cz - 1, ny, nz, mask)
+                b2 = _bucket(ax, ay, cz + 1, ny, nz, mask)
+                for part in range(1 + (b0 > b2)):
+                    first = cell_start[b0] if part == 0 else 0
+                    last = cell_start[b2 + 1] if b0 <= b2 or part == 1 else cell_start[mask + 1]
+                    for idx in range(first, last):
                         j = cell_particles[idx]
-                        if cell_keys[idx] != key or j <= i or margin_m[j] > half_skin_m:
-                            continue
-                        dx = position_m[i, 0] - position_m[j, 0]
-                        dy = position_m[i, 1] - position_m[j, 1]
-                        dz = position_m[i, 2] - position_m[j, 2]
-                        reach = radius_m[i] + radius_m[j] + skin_m
-                        if dx * dx + dy * dy + dz * dz < reach * reach:
+                        dx = xi - cell_points[idx, 0]
+                        dy = yi - cell_points[idx, 1]
+                        dz = zi - cell_points[idx, 2]
+                        reach = ri + cell_points[idx, 3] + skin_m
+                        if ((dx * dx + dy * dy + dz * dz < reach * reach) & (j > i)
+                                & (abs(cell_keys[idx] - key) <= 1)
+                                & (cell_points[idx, 4] <= half_skin_m)):
                             if m < capacity:  # written out: a helper taking arrays costs
                                 p = m         # reference counting in a parallel loop
                                 while p > 0 and neighbours[i, p - 1] > j:
@@ -201,8 +222,8 @@ def _fill_rows(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, mask,
 
 
 @njit(cache=True)
-def _fill_wide(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, mask, cell_start,
-               cell_particles, cell_keys, neighbours, count):
+def _fill_wide(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, ny, nz, mask,
+               cell_start, cell_particles, cell_keys, cell_points, neighbours, count):
     """Add every pair with a wide particle w (margin above skin/2) within reach R_w + R_j + s_w
     + s_j to row min(w, j), searching as many cells around w as the largest reach needs."""
     n = position_m.shape[0]
@@ -224,7 +245,7 @@ def _fill_wide(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, mask,
             for ay in range(cy - k, cy + k + 1):
                 for az in range(cz - k, cz + k + 1):
                     key = _cell_key(ax, ay, az)
-                    b = _bucket(ax, ay, az, mask)
+                    b = _bucket(ax, ay, az, ny, nz, mask)
                     for idx in range(cell_start[b], cell_start[b + 1]):
                         j = cell_particles[idx]
                         if cell_keys[idx] != key or j == w or (j < w and margin_m[j] > half_skin_m):
@@ -420,7 +441,7 @@ class NeighbourList:
             self.margin_m[:] = 0.5 * self.skin_m
             self.margin2_m2[:] = self.margin_m**2
         while True:
-            grid = _bin_particles(position_m, active, self.cell_m)
+            grid = _bin_particles(position_m, radius_m, self.margin_m, active, self.cell_m)
             if self.neighbours.shape[1] != self.capacity:
                 self.neighbours = np.empty((n, self.capacity), np.int32)
             _fill_rows(position_m, radius_m, active, self.skin_m, self.margin_m, *grid,
