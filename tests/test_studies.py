@@ -1,7 +1,8 @@
 """Scoop sample chain (§4.4): the disturbances of the three library chains, the working pose, the
 reach margin and path of every chain on IBARM's kinematics per size, the deploy's timing, the
 chain figures of a recorded run directory (:func:`twin.studies.run_dir_figures`) on a synthetic
-run, and the three-grain arch that holds a ci sample in the scoop through the deposit."""
+run, the three-grain arch that holds a ci sample in the scoop through the deposit, and how far
+the 0.1 g deposit line brings the pour of a rim-full scoop forward."""
 
 import inspect
 import json
@@ -13,6 +14,7 @@ import pytest
 from dem.schema import load
 from dem.status import IN_BED
 from twin import studies
+from twin.disturbances import TABLE_4_41
 from twin.twin_config import TwinConfig
 from twin.twin_run import TwinRun
 
@@ -164,16 +166,51 @@ def test_chain_keeps_reach_margin_and_its_path(gravity, size):
     assert low[0] >= 0.70 and high[0] <= 0.91 and low[2] >= -0.01 and high[2] <= 0.12, (low, high)
 
 
+SCOOP_ORIGIN_M = np.array([0.0, 0.0, 0.2])
+"""Where the scoop-alone DEM tests put the scoop's frame (its wrist axis)."""
+END_OF_SCOOPING_DEG, DEPOSIT_RATE_DEGPS = -8.1, 5.0
+"""The chain's tool pitch at the end of scooping (mouth up) and its deposit tilt rate (table
+4.38); the deposit turns the scoop to +31.9 deg."""
+
+
+def _turn(angle_rad: float):
+    """Rotation matrix and quaternion (wxyz) of the scoop pitched by `angle_rad` about its wrist
+    axis (+y): mouth (+x) down for > 0."""
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return (np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]),
+            [math.cos(angle_rad / 2), 0, math.sin(angle_rad / 2), 0])
+
+
+def _scoop_alone(points_m, gravity_mps2: float, pitch_rad: float):
+    """A DEM of ci grains at `points_m` [N,3] (world) with the curved scoop alone at
+    SCOOP_ORIGIN_M pitched by `pitch_rad`, at rest; the chain's materials and pairs."""
+    from dem.geometry import curved_scoop
+    from dem.simulation import Simulation
+
+    size = studies.SCOOP_SIZES["ci"]
+    sim = Simulation.from_dict({
+        "gravity_mps2": [0.0, 0.0, -gravity_mps2], "dt_s": size.dem_dt_s,
+        "materials": studies._materials(size), "pairs": studies._pairs(),
+        "particles": {"explicit": [{"material": "particle", "radius_m": size.radius_m,
+                                    "position_m": [float(v) for v in p]} for p in points_m]}})
+    mesh = curved_scoop()
+    sim.add_mesh("scoop", mesh.vertices, mesh.faces, "al6061")
+    sim.set_mesh_motion("scoop", SCOOP_ORIGIN_M, _turn(pitch_rad)[1], np.zeros(3), np.zeros(3))
+    return sim
+
+
+def _cavity_box():
+    return np.array(studies.SCOOP_CAVITY_MIN_M), np.array(studies.SCOOP_CAVITY_MAX_M)
+
+
 def _pour_lattice(middle_behind: bool, gravity_mps2: float) -> tuple[int, int]:
     """(grains left in the cavity, grains) after the chain's deposit tilt of a ci lattice in the
     scoop alone: 7 rows of three on the floor from the lip back, two grains against the side
     walls and the third between them, touching both, behind (towards the back wall) or ahead of
     them; scoop from −8.1° (mouth up) to +31.9° at 5 °/s, 1 s at rest before and after."""
     from dem.geometry import curved_scoop
-    from dem.simulation import Simulation
 
-    size = studies.SCOOP_SIZES["ci"]
-    r = size.radius_m
+    r = studies.SCOOP_SIZES["ci"].radius_m
     shape = inspect.signature(curved_scoop).parameters
     y = shape["width_m"].default / 2 - shape["wall_thickness_m"].default - r   # 2.3 mm
     rc = shape["bottom_radius_m"].default - shape["wall_thickness_m"].default - r
@@ -181,33 +218,20 @@ def _pour_lattice(middle_behind: bool, gravity_mps2: float) -> tuple[int, int]:
     out_of_line = math.sqrt((2 * r) ** 2 - y**2) * (1 - 1e-4) / rc * (1 if middle_behind else -1)
     arcs = [(math.radians(-5.06) + k * pitch + da, yy) for k in range(7)
             for da, yy in ((0.0, -y), (0.0, y), (out_of_line, 0.0))]
-    origin = np.array([0.0, 0.0, 0.2])
-
-    def turn(angle):  # the scoop's pitch about its wrist axis (+y): mouth (+x) down for > 0
-        c, s = math.cos(angle), math.sin(angle)
-        return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]), [math.cos(angle / 2), 0,
-                                                              math.sin(angle / 2), 0]
-
-    start, end, rate = math.radians(-8.1), math.radians(31.9), math.radians(5.0)
-    rot, quat = turn(start)
-    points = [origin + rot @ [-rc * math.sin(a), yy, -rc * math.cos(a)] for a, yy in arcs]
-    sim = Simulation.from_dict({
-        "gravity_mps2": [0.0, 0.0, -gravity_mps2], "dt_s": size.dem_dt_s,
-        "materials": studies._materials(size), "pairs": studies._pairs(),
-        "particles": {"explicit": [{"material": "particle", "radius_m": r,
-                                    "position_m": [float(v) for v in p]} for p in points]}})
-    mesh = curved_scoop()
-    sim.add_mesh("scoop", mesh.vertices, mesh.faces, "al6061")
-    sim.set_mesh_motion("scoop", origin, quat, np.zeros(3), np.zeros(3))
+    start, end = math.radians(END_OF_SCOOPING_DEG), math.radians(31.9)
+    rate = math.radians(DEPOSIT_RATE_DEGPS)
+    rot, quat = _turn(start)
+    points = [SCOOP_ORIGIN_M + rot @ [-rc * math.sin(a), yy, -rc * math.cos(a)]
+              for a, yy in arcs]
+    sim = _scoop_alone(points, gravity_mps2, start)
     sim.step(int(round(1.0 / sim.dt_s)))
     n = int(round((end - start) / rate / sim.dt_s))
-    sim.set_mesh_motion("scoop", origin, quat, np.zeros(3), [0.0, rate, 0.0])
+    sim.set_mesh_motion("scoop", SCOOP_ORIGIN_M, quat, np.zeros(3), [0.0, rate, 0.0])
     sim.step(n)
-    _, quat = turn(start + n * sim.dt_s * rate)
-    sim.set_mesh_motion("scoop", origin, quat, np.zeros(3), np.zeros(3))
+    _, quat = _turn(start + n * sim.dt_s * rate)
+    sim.set_mesh_motion("scoop", SCOOP_ORIGIN_M, quat, np.zeros(3), np.zeros(3))
     sim.step(int(round(1.0 / sim.dt_s)))
-    box = (np.array(studies.SCOOP_CAVITY_MIN_M), np.array(studies.SCOOP_CAVITY_MAX_M))
-    inside = studies.in_box(sim.state.position_m, origin, quat, box)
+    inside = studies.in_box(sim.state.position_m, SCOOP_ORIGIN_M, quat, _cavity_box())
     return int(inside.sum()), len(points)
 
 
@@ -223,3 +247,74 @@ def test_three_ci_grains_abreast_arch_across_the_mouth(middle_behind, gravity_mp
     # at both gravities, 0 of 21 (0 also at 9.81 m/s²); all-or-nothing, so no tolerance.
     kept, total = _pour_lattice(middle_behind, gravity_mps2)
     assert kept == (total if middle_behind else 0), (kept, total)
+
+
+def _rim_full_scoop(gravity_mps2: float):
+    """A ci scoop filled to its rim at the end-of-scooping pitch, at rest: a jittered lattice
+    (seed 0) over the cavity up to two grains above the rim, settled 1.5 s at `gravity_mps2`;
+    the grains outside the cavity box or with the centre above the rim (scoop-frame radius
+    < 94 mm) removed, 0.5 s more at rest (docs/studies.md, the heap experiment)."""
+    r = studies.SCOOP_SIZES["ci"].radius_m
+    start = math.radians(END_OF_SCOOPING_DEG)
+    rot, quat = _turn(start)
+    rng = np.random.default_rng(0)
+    y_max, rho, half, spacing = 0.0035 - r, 0.0995 - r, 0.1, 2.05 * r   # 0.5 mm walls
+    points, layer = [], 0
+    while rho >= 0.094 - 2 * r:
+        for a in np.arange(-half + r / rho + layer % 2 * spacing / 2 / rho,
+                           half - (0.0005 + r) / rho, spacing / rho):
+            for y in np.arange(-y_max + layer % 2 * spacing / 2, y_max + 1e-12, spacing):
+                points.append(SCOOP_ORIGIN_M + rot @ ([-rho * math.sin(a), y, -rho * math.cos(a)]
+                                                      + rng.uniform(-0.02, 0.02, 3) * r))
+        rho -= spacing * 0.87
+        layer += 1
+    sim = _scoop_alone(points, gravity_mps2, start)
+    sim.step(int(round(1.5 / sim.dt_s)))
+    local = (sim.state.position_m - SCOOP_ORIGIN_M) @ rot
+    keep = (studies.in_box(sim.state.position_m, SCOOP_ORIGIN_M, quat, _cavity_box())
+            & (np.hypot(local[:, 0], local[:, 2]) >= 0.094))
+    sim = _scoop_alone(sim.state.position_m[keep], gravity_mps2, start)
+    sim.step(int(round(0.5 / sim.dt_s)))
+    return sim
+
+
+def _pour_onset_deg(with_line: bool) -> float:
+    """Tool pitch (deg) at which 10 % of a rim-full ci scoop has left its cavity in the chain's
+    deposit tilt (from −8.1° at 5 °/s) at 0.981 m/s², the scoop carrying the 0.1 g chain's
+    deposit line (its DisturbanceModel from the deposit's start: 3.04 mm on x and z at
+    1.107 Hz) or not; sampled every 0.01 s (0.05°)."""
+    run, model = chain_disturbance("0p1g")
+    t0 = run.plan.window("deposit").start_s
+    sim = _rim_full_scoop(0.981)
+    n, chunk = sim.n_particles, int(round(0.01 / sim.dt_s))
+    rate = math.radians(DEPOSIT_RATE_DEGPS)
+    tau = 0.0
+    while True:
+        pitch = math.radians(END_OF_SCOOPING_DEG) + rate * tau
+        offset, velocity, _ = model.evaluate(t0 + tau) if with_line else (np.zeros(3),) * 3
+        quat = _turn(pitch)[1]
+        out = n - studies.in_box(sim.state.position_m, SCOOP_ORIGIN_M + offset, quat,
+                                 _cavity_box()).sum()
+        if out >= 0.1 * n or pitch > math.radians(20.0):
+            return math.degrees(pitch)
+        sim.set_mesh_motion("scoop", SCOOP_ORIGIN_M + offset, quat, velocity, [0.0, rate, 0.0])
+        sim.step(chunk)
+        tau += chunk * sim.dt_s
+
+
+def test_deposit_line_at_0p1g_tilts_the_pour_forward_by_at_most_the_apparent_gravity():
+    # docs/studies.md, "The 0.1 g loss" (measured in session 6): a scoop filled to the rim (or
+    # heaped) loses grains from its mouth early in the deposit, while the lip is still in front
+    # of the chamber; at 0.1 g the deposit line adds to it (rim-full chain replays without the
+    # line 2 % lost, with it 15 %). The line's acceleration is table 4.41's A = 0.015 g on x and
+    # z in phase: the apparent gravity tilts towards the mouth by at most atan(A / (g - A)) =
+    # 10.0° at 0.981 m/s² (0.9° at 9.81), and a quasi-static pour cannot start earlier than that
+    # tilt allows. Measured (lattice seed 0): onset +4.5° without, −1.9° with the line (6.4°
+    # forward; runs/scoop6/lip.py with lattice seed 1: 3.8°). The lower bound 1° is 20 sampling
+    # steps and above the most the 1 g line could tilt (0.9°): a line not applied gives exactly
+    # 0, one too strong > 10°.
+    amplitude = TABLE_4_41["deposit"]["acceleration_amplitude_g"] * 9.81
+    bound_deg = math.degrees(math.atan(amplitude / (0.981 - amplitude)))
+    assert bound_deg == pytest.approx(10.0, abs=0.05)
+    shift = _pour_onset_deg(False) - _pour_onset_deg(True)
+    assert 1.0 < shift <= bound_deg, shift
