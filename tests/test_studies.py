@@ -305,8 +305,9 @@ def _pour_onset_deg(with_line: bool) -> float:
 def test_deposit_line_at_0p1g_tilts_the_pour_forward_by_at_most_the_apparent_gravity():
     # docs/studies.md, "The 0.1 g loss" (measured in session 6): a scoop filled to the rim (or
     # heaped) loses grains from its mouth early in the deposit, while the lip is still in front
-    # of the chamber; at 0.1 g the deposit line adds to it (rim-full chain replays without the
-    # line 2 % lost, with it 15 %). The line's acceleration is table 4.41's A = 0.015 g on x and
+    # of the twin's chamber; at 0.1 g the deposit line adds to it (rim-full chain replays
+    # without the line 2 % lost, with it 15 %; none in the deposit with a chamber reaching
+    # 34 mm further forward). The line's acceleration is table 4.41's A = 0.015 g on x and
     # z in phase: the apparent gravity tilts towards the mouth by at most atan(A / (g - A)) =
     # 10.0° at 0.981 m/s² (0.9° at 9.81), and a quasi-static pour cannot start earlier than that
     # tilt allows. Measured (lattice seed 0): onset +4.5° without, −1.9° with the line (6.4°
