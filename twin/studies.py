@@ -174,7 +174,10 @@ instrument chamber"; the dissertation gives no size): a box of four plates on th
 :data:`WALL_TOP_Z_M`, 110 × 28 × 15 mm, beside the bed channel, under the scoop after the move
 to lander (scoop at y = 21–32 mm; mouth at x = 0.848 → 0.781 m, z = 0.045 → 0.034 m as the
 wrist tilts the scoop from 8° mouth-up to 32° mouth-down, on the MJCF kinematics at 1 g; at
-0.01 g the deposit disturbance swings it ±30 mm along x and z)."""
+0.01 g the deposit disturbance swings it ±30 mm along x and z). The chain's own sample, below
+the rim, pours once the lip is over this box and falls in whole; a rim-full or heaped sample
+sheds its front from the first degrees of the tilt, in front of the front wall (13-23 % lost at
+1 g and 0.1 g; none in the deposit with the front wall at 0.870 m; DEM-only, docs/studies.md)."""
 
 DOMAIN_X_MIN_M = 0.656
 """Domain's back end: 8 cm behind the 0.01 g deposit swing, over the ground the spill lands on."""
@@ -182,8 +185,11 @@ DOMAIN_X_MIN_M = 0.656
 PRE_TILT_DEG = 8.5
 """Wrist angle at the start of the 17° arc, which passes the lowest point and ends mouth-up."""
 DEPLOY_DEG = 0.368
-"""Shoulder pitch that lowers the scoop 5.5 mm (on the 0.855 m lever of the working pose): the
-lowest point of the scooping arc lies ~4.5 mm under the bed surface."""
+"""Shoulder pitch that lowers the scoop 5.5 mm (on the 0.855 m lever of the working pose): at the
+lowest point of the scooping arc the scoop's bottom lies 3.0-4.3 mm under the ci bed's surface
+and its rim 1.7-3.0 mm above it, so the sample fills about a third of the cavity (tables
+4.37-4.38 give no depth; docs/studies.md, "Does the twin's scooping make the dissertation's
+sample?")."""
 DEPLOY_S = 0.55
 """Cruise time of the deploy (its 0.2 s ramps come on top): the 5.5 mm at table 4.38's 10 mm/s
 of the linear moves (the scoop site drops 5.39 mm, measured on the MJCF kinematics), as in the
