@@ -206,14 +206,14 @@ def test_twin_run_collects_what_the_cup_retains(ci_runs):
 
 def test_grid_cup_holds_more_than_the_plain_cup_at_enceladus_gravity(ci_runs):
     # §4.3.2: the grid retains ~2.3 x the plain cup's share (+130 %). At the ci end (0.55 s, the
-    # flow in suspension) no grain in either cup is retained yet by cannot_leave (bed seeds 0-2:
-    # 0 of 25 / 21 / 28 in the plain cup, 0 of 33 / 38 / 25 in the grid), which bounds what a
-    # cup keeps from below (run on until steady, seed 0, the plain cup keeps 14 grains, 10.9 % of
-    # the entered, the grid 25, 27.8 %: +154 %; docs/dual_rasp_studies.md). So the cups are
-    # compared as the ci run can compare them, by the share of the entered grains each holds at
-    # the same instant (held %, in transit included; the order agrees with the steady one, held
-    # +87 %). At ci size tens of grains enter, so a grain is worth a few %: demand only the
-    # order, not the size of the gain.
+    # flow in suspension) no grain in either cup is retained yet by cannot_leave (bed seeds 0-2,
+    # the bed in its tray: 0 of 39 / 49 / 54 in the plain cup, 0 of 61 / 71 / 58 in the grid),
+    # which bounds what a cup keeps from below (run on until steady, seed 0, the unwalled bed of
+    # session 5: the plain cup keeps 14 grains, 10.9 % of the entered, the grid 25, 27.8 %:
+    # +154 %; docs/dual_rasp_studies.md). So the cups are compared as the ci run can compare
+    # them, by the share of the entered grains each holds at the same instant (held %, in transit
+    # included; the order agrees with the steady one, held +123 / +93 / +48 %). At ci size 100-200
+    # grains enter, so a grain is worth about 0.7 %: demand only the order, not the size.
     grid, plain = (ci_runs[f"dual_rasp_retention_{cup}"] for cup in ("grid", "none"))
     assert grid["held_pct"] > plain["held_pct"]
     # and the retained grains are a part of the held ones in both cups (the rule's bound)
@@ -222,46 +222,49 @@ def test_grid_cup_holds_more_than_the_plain_cup_at_enceladus_gravity(ci_runs):
 
 
 def test_at_earth_gravity_the_plain_cup_keeps_few_of_the_grains_that_enter(ci_runs):
-    # Measured (docs/dual_rasp_studies.md, bed seeds 0, 1, 2): the half-ellipsoid guide delivers
-    # 55 / 47 / 63 grains into the plain cup at 1 g, at 3.4-7.0 m/s (seed 0); each leaves 15-50 ms
+    # Measured (docs/dual_rasp_studies.md). On the unwalled bed (sessions 4-5, seed 0) the
+    # guide delivered 55 grains into the plain cup at 1 g, at 3.4-7.0 m/s; each left 15-50 ms
     # later at 1.7-4.3 m/s (e = 0.64), far above the sqrt(2 g Δh) = 0.74 m/s that lifts a grain
     # from the lowest corner over the lowest inlet rim point (27.6 mm higher: the inlet is
-    # inclined 40°), and out under the guide, which sends it back towards the rasp focus (1
-    # re-entry of 55). The cup holds 25 / 22 / 32 at 0.08-0.09 s and 1 / 3 / 4 at the end,
-    # 0.12-0.18 s after the last entry, none of them retained yet (a seed-0 run on to 0.8 s keeps
-    # 2), a smaller share of the entered than at 1 % g in every seed (held 1.8 / 6.4 / 6.3 %
-    # against 21.0 / 19.8 / 25.9 %). Asserted on seed 0:
+    # inclined 40°). With the bed in its tray (session 6, bed seeds 0 / 1 / 2) 162 / 153 / 156
+    # grains enter; seed 0 (10 ms samples of the same run, runs/dual_rasp6/long_1g_s0): at most
+    # 64 inside at 0.09 s, the last first entry at 0.24 s, 18 inside from 0.23 s to the 0.30 s
+    # end, 1 of them retained; a smaller share of the entered held than at 1 % g in every seed
+    # (held 11.1 / 8.5 / 10.3 % against 20.9 / 24.3 / 28.4 %). Asserted on seed 0:
     run = ci_runs["dual_rasp_collection_1g"]
     history = run["cup_history"]  # (t, inside, entered so far, retained) every 2 ms
-    # the stream into the cup is over: no grain entered in the last 0.1 s of the run
+    # the stream into the cup is over: no grain entered first in the last 0.05 s of the run
+    # (measured: none in the last 0.06 s)
     end_s = history[-1][0]
-    assert max(e for t, _, e, _ in history if t <= end_s - 0.1) == run["entered_particles"]
-    # the guide delivers: at least 20 grains (seeds 47-63, mean less 4 sigma = 23; the former
-    # quarter-ellipsoid patch delivered 5)
-    assert run["entered_particles"] >= 20
-    # most leave: the end count is at most a quarter of the most held at once (measured 4-14 %)
-    assert run["accounting"]["in_cup"] <= 0.25 * max(inside for _, inside, _, _ in history)
+    assert max(e for t, _, e, _ in history if t <= end_s - 0.05) == run["entered_particles"]
+    # the guide delivers: at least 100 grains (seeds 153-162, mean less 4 sigma = 138; the
+    # unwalled bed delivered 47-63, the former quarter-ellipsoid patch 5)
+    assert run["entered_particles"] >= 100
+    # most leave: the end count is at most a third of the most held at once (measured 18 of at
+    # least 64, 28 %; unwalled 4-14 %)
+    assert run["accounting"]["in_cup"] <= max(inside for _, inside, _, _ in history) / 3
     assert run["held_pct"] < ci_runs["dual_rasp_retention_none"]["held_pct"]
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "the dissertation's trend (figures 4.42, 4.46) is not measured: with the collection counted "
-    "as the grains the cup keeps (cannot_leave, one rule at both gravities), the ci ends hold no "
-    "retained grain at either gravity (bed seeds 0-2: 1 g 0 of 188 / 182 / 240 thrown, with 1 / "
-    "3 / 4 in transit; 1 % g 0 of 699 / 766 / 830, 25 / 21 / 28 in transit); run on until the cup "
-    "is steady, the 1 g cup keeps 1.04 / 1.65 / 1.63 % of the thrown grains and the 1 % g cup "
-    "1.98 / 1.66 / 1.78 % (pooled 1.45 % < 1.80 %): Earth is below Enceladus at steady state too: "
+    "the dissertation's trend (figures 4.42, 4.46) is not resolved: with the collection counted "
+    "as the grains the cup keeps (cannot_leave, one rule at both gravities), the ci ends (bed in "
+    "its tray, seeds 0-2) retain 1 / 0 / 1 grain at 1 g of 604 / 526 / 615 thrown and none at "
+    "1 % g of 1436 / 1419 / 1422: one grain, where the test asks for more; run on until the cup "
+    "is steady (the unwalled bed of session 5), the 1 g cup kept 1.04 / 1.65 / 1.63 % of the "
+    "thrown grains and the 1 % g cup 1.98 / 1.66 / 1.78 % (pooled 1.45 % < 1.80 %): "
     "docs/dual_rasp_studies.md. "
     "strict: a pass means the docs must be updated"))
 def test_earth_collection_exceeds_enceladus_collection_without_retention_features(ci_runs):
     # §4.3.2: at 1 g the grains settle in the cup; at 1 % g they bounce out of the plain cup.
     # The trend counts only if it is resolved: Earth above Enceladus by more than one grain of
-    # the Earth run (a collection of a few grains moves in steps of one grain).
-    earth_run = ci_runs["dual_rasp_collection_1g"]
-    earth = earth_run["collection_pct"]
-    enceladus = ci_runs["dual_rasp_retention_none"]["collection_pct"]
-    one_grain_pct = 100.0 / max(earth_run["accounting"]["mobilised"], 1)
-    assert earth - enceladus > one_grain_pct
+    # the Earth run (a collection of a few grains moves in steps of one grain). Counted in
+    # grains, from the accounting: the rounded collection_pct (4 decimals) made one grain of 604
+    # (0.1656 %) exceed one grain (0.16556 %).
+    earth, enceladus = (ci_runs[name]["accounting"] for name in (
+        "dual_rasp_collection_1g", "dual_rasp_retention_none"))
+    enceladus_share = enceladus["collected"] / max(enceladus["mobilised"], 1)
+    assert earth["collected"] - enceladus_share * earth["mobilised"] > 1.0
 
 
 def test_collection_figures_pass_regress_on_the_committed_baseline(ci_runs):

@@ -43,8 +43,9 @@ Measured per grain (:class:`GrainTracker`, every :data:`TRACK_EVERY` MuJoCo step
   entered %; *held* = in-the-cup-and-entered / entered % (the former retention, a count of the
   grains passing through as well). The cutters stop (``spin_s``) before the end
   (``duration_s``): at 1 g the flow has landed by then; at 1 % g the flow lasts seconds. At the
-  ci ends every grain in the cup was still in transit (bed seeds 0-2, both gravities), so the
-  ci collection is a lower bound of what the cup keeps (docs/dual_rasp_studies.md);
+  ci ends nearly every grain in the cup is still in transit (bed seeds 0-2, the bed in its
+  tray: 1 g retains 1 / 0 / 1 of 18 / 13 / 16, 1 % g none of 39 / 49 / 54), so the ci
+  collection is a lower bound of what the cup keeps (docs/dual_rasp_studies.md);
 * accounting at the end: every grain is exactly one of collected, in flight (mobilised, no
   contact, not in the cup; or in transit in the cup), lost (left the domain, or mobilised and
   resting outside the cup) or in bed (never mobilised; a loose 1 % g bed has contact-free grains
