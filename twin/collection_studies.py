@@ -445,9 +445,9 @@ def retained_mass_kg(run, mesh_name: str) -> float | None:
 
 class GrainTracker:
     """Wraps ``Coupler.step`` of a ``TwinRun`` to update, every :data:`TRACK_EVERY` MuJoCo
-    steps, each grain's highest centre (``TwinRun.track_heights``) and, with a cup, which grains are inside
-    its cavity (``inside`` now, ``entered`` at any check) and which of those cannot leave it
-    (``retained`` now, :func:`cannot_leave` against the run's gravity)."""
+    steps, each grain's highest centre (``TwinRun.track_heights``) and, with a cup, which
+    grains are inside its cavity (``inside`` now, ``entered`` at any check) and which of those
+    cannot leave it (``retained`` now, :func:`cup_contents`)."""
 
     def __init__(self, run):
         self.run = run
