@@ -50,7 +50,7 @@ def recording(tmp_path_factory):
             rec.log_bodies(t, data)
             rec.log_particles(t, position, np.full(100, 5e-4), rng.normal(size=(100, 3)))
             rec.log_force(t, "tool_wrench", data.xpos[2], [0.0, 0.0, 1.0], 0.01)
-            rec.log_scalars(t, {"wrist_ft/force_N": [0.1, 0.2, 0.3 * step], "collected_mass": step},
+            rec.log_scalars(t, {"wrist_ft/force_N": [0.1, 0.2, 0.3 * step], "volume_mass": step},
                             series={"wrist_ft/force_N": ["x", "y", "z"]})
             rec.log_phase(t, "plunge" if step < 6 else "retract")
     return path, data.xpos.copy(), data.xmat.copy()
@@ -75,7 +75,7 @@ def test_entities_and_frames(recording):
     assert entities["world/particles"]["frames"] == N_STEPS // PARTICLE_EVERY
     assert entities["world/forces/tool_wrench"]["frames"] == N_STEPS
     assert entities["plots/wrist_ft/force_N"]["frames"] == N_STEPS
-    assert entities["plots/collected_mass"]["frames"] == N_STEPS
+    assert entities["plots/volume_mass"]["frames"] == N_STEPS
     # the phase is logged only when it changes
     assert entities["phase"]["frames"] == 2
 
@@ -148,7 +148,7 @@ def test_record_timeseries_of_a_twin_run(tmp_path):
     for entity in ("world/arm_link/tool_link", "plots/wrist_ft/force",
                    "plots/tool_wrench/cutter/force_N",
                    "plots/footpad_loads/deck", "plots/particles_per_region/region_cup",
-                   "plots/collected_mass/cup", "world/forces/deck", "world/forces/tool_cutter"):
+                   "plots/volume_mass/cup", "world/forces/deck", "world/forces/tool_cutter"):
         assert entities[entity]["frames"] == 5, entity
     assert entities["phase"]["frames"] == 2  # plunge, then retract
 
@@ -159,7 +159,7 @@ def test_blueprint_opens_the_key_plots_of_a_run():
     arrays = {"time_s": [], "sensor.base_ft_force": [], "sensor.plunge_pos": [],
               "tool.cutter.force_N": [], "volume.cup.mass_kg": [], "sensor.wrist_ft_torque": []}
     # F/T sensors first, joint-position sensors left out of the blueprint
-    assert key_plot_groups(arrays) == ("base_ft", "wrist_ft", "tool_wrench", "collected_mass")
+    assert key_plot_groups(arrays) == ("base_ft", "wrist_ft", "tool_wrench", "volume_mass")
 
 
 ROWS = 20  # 4 ms of the coupled lander run at the 0.2 ms MuJoCo step, every step recorded
@@ -205,7 +205,7 @@ def test_lander_run_recording_is_complete(lander_recording):
              "footpad_loads/footpad2_geom_mistral", "margins/footpad1_geom/slide_N",
              "margins/footpad1_geom/lift_N", "margins/footpad1_geom/slide_mistral_N",
              "margins/utilisation", "particles_per_region/status_in_flight",
-             "collected_mass/cup"]
+             "volume_mass/cup"]
     for entity in [f"world/forces/{a}" for a in arrows] + [f"plots/{p}" for p in plots]:
         assert entities[entity]["frames"] == ROWS, entity
     assert entities["phase"]["frames"] == 1  # spin+approach throughout the first 4 ms
@@ -220,7 +220,7 @@ def test_lander_run_blueprint_opens_3d_view_and_key_plots(lander_recording):
     assert ("3D", "world", "3-D") in views
     plots = {origin for kind, origin, _ in views if kind == "TimeSeries"}
     assert {"plots/rasp_ft", "plots/arm_base_ft", "plots/footpad_loads", "plots/margins",
-            "plots/particles_per_region", "plots/collected_mass", "plots/tool_wrench"} <= plots
+            "plots/particles_per_region", "plots/volume_mass", "plots/tool_wrench"} <= plots
     assert ("TextLog", "phase", "phase") in views
 
 

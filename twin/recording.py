@@ -28,7 +28,7 @@ TIMELINE = "sim_time"
 
 #: Plot groups the blueprint shows (entity ``plots/<group>``), in this order.
 DEFAULT_PLOT_GROUPS = (
-    "wrist_ft", "base_ft", "footpad_loads", "margins", "particles_per_region", "collected_mass"
+    "wrist_ft", "base_ft", "footpad_loads", "margins", "particles_per_region", "volume_mass"
 )
 
 #: Status colours (RGB) indexed by the integer status code of ``dem.status``.
@@ -389,16 +389,17 @@ def timeseries_plots(arrays: Mapping[str, np.ndarray]) -> dict[str, tuple[str, l
         elif kind in ("region", "status") and rest.endswith(".count"):
             plots[key] = (f"particles_per_region/{kind}_{rest[: -len('.count')]}", None)
         elif kind == "volume" and rest.endswith(".mass_kg"):
-            plots[key] = (f"collected_mass/{rest[: -len('.mass_kg')]}", None)
+            plots[key] = (f"volume_mass/{rest[: -len('.mass_kg')]}", None)
     return plots
 
 
 def key_plot_groups(arrays: Mapping[str, np.ndarray]) -> tuple[str, ...]:
     """The plot groups a twin run's blueprint opens: force-torque sensors (``*_ft``) first, then
-    tool wrenches, footpad loads, margins, particles per region and collected mass."""
+    tool wrenches, footpad loads, margins, particles per region and the mass in each named
+    volume."""
     groups = [entity.split("/")[0] for entity, _ in timeseries_plots(arrays).values()]
     sensors = [g for g in dict.fromkeys(groups) if g.endswith("_ft")]
-    fixed = ["tool_wrench", "footpad_loads", "margins", "particles_per_region", "collected_mass"]
+    fixed = ["tool_wrench", "footpad_loads", "margins", "particles_per_region", "volume_mass"]
     return tuple(sensors + [g for g in fixed if g in groups])
 
 
@@ -450,7 +451,7 @@ def record_timeseries(
     ``plots/tool_wrench/sampling_force_N``, arrow ``sampling_force``), ``margin.<...>`` and
     ``lander.utilisation`` (-> ``plots/margins/...``), ``region.<name>.count`` and
     ``status.<name>.count`` (-> ``plots/particles_per_region/...``), ``volume.<name>.mass_kg``
-    (-> ``plots/collected_mass/<name>``). `phases` (name -> [start, end] s) gives the phase text;
+    (-> ``plots/volume_mass/<name>``). `phases` (name -> [start, end] s) gives the phase text;
     `tool_bodies` (mesh -> MuJoCo body) draws each tool force as an arrow at its body.
     Arrows are ``force_scale_m_per_N`` long per newton; None scales each family (footpad
     reactions, tool forces) so its largest arrow is :data:`ARROW_LENGTH_M` long (tool forces are

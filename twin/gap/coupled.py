@@ -12,9 +12,10 @@ with the study module's own runner (``run_scoop_chain``, ``run_case``) and figur
   ``mass_in_region_g`` per region at the end: ``scoop`` (in the cavity), ``chamber`` (delivered
   into the instrument chamber), ``spilled`` (sample grains resting elsewhere), ``bed`` (grains
   never in the sample);
-* Dual-Rasp collection (§4.3.2): ``collection_efficiency`` (in the cup over mobilised),
+* Dual-Rasp collection (§4.3.2): ``collection_efficiency`` (retained by the cup at the end,
+  ``collection_studies.cup_contents``, over mobilised),
   ``collected_mass_g``, ``retention``, ``entered_fraction``, and ``mass_in_region_g`` at the end:
-  ``cup``, ``spilled`` (mobilised grains resting outside the cup or gone), ``bed`` (never
+  ``cup`` (retained), ``spilled`` (mobilised grains resting outside the cup or gone), ``bed`` (never
   mobilised).
 
 Shares are fractions (0-1), masses grams (grain count times the bed grain's mass).
