@@ -251,9 +251,9 @@ def test_at_earth_gravity_the_plain_cup_keeps_few_of_the_grains_that_enter(ci_ru
     "as the grains the cup keeps (cannot_leave, one rule at both gravities), the ci ends (bed in "
     "its tray, seeds 0-2) retain 1 / 0 / 1 grain at 1 g of 604 / 526 / 615 thrown and none at "
     "1 % g of 1436 / 1419 / 1422: one grain, where the test asks for more; run on until the cup "
-    "is steady (the unwalled bed of session 5), the 1 g cup kept 1.04 / 1.65 / 1.63 % of the "
-    "thrown grains and the 1 % g cup 1.98 / 1.66 / 1.78 % (pooled 1.45 % < 1.80 %): "
-    "docs/dual_rasp_studies.md. "
+    "is steady (bed in its tray), the 1 g cup keeps 4.14 / 2.66 / 3.25 % of the thrown grains "
+    "and the 1 % g cup 2.01 / 1.89 / 2.17 % (pooled 3.38 % > 2.02 %): the trend holds at steady "
+    "state, which the ci runs (0.30 s / 0.55 s) do not reach: docs/dual_rasp_studies.md. "
     "strict: a pass means the docs must be updated"))
 def test_earth_collection_exceeds_enceladus_collection_without_retention_features(ci_runs):
     # §4.3.2: at 1 g the grains settle in the cup; at 1 % g they bounce out of the plain cup.
