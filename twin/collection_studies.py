@@ -26,13 +26,10 @@ tooth tip), and the time step grows as 1/RPM (the tooth turns the same angle per
 The cup interior is the cavity of ``dem.geometry.collection_cup`` (semi-ellipse, table 4.34).
 Measured per grain (:class:`GrainTracker`, every :data:`TRACK_EVERY` MuJoCo steps):
 
-* *in the cup*: centre inside the cup cavity; *retained* (:func:`cannot_leave`): in the cup with
-  a kinetic energy in the cup's frame (translation and spin) below what lifts it to the lowest
-  point of the inlet rim against the run's gravity, ½ v² + ⅕ r² ω² < |g| Δh, Δh the height of
-  that point above the grain's centre along gravity (the same rule at every gravity; a grain
-  above the lowest rim point is never retained): a grain in a cup at rest cannot leave by what
-  it meets there, walls and resting grains, since such contacts only dissipate energy; a lower
-  bound of what the cup keeps (a faster grain's strike can still lift it);
+* *in the cup*: centre inside the cup cavity; *retained*: in the cup with a kinetic energy in
+  the cup's frame (translation and spin) below what lifts it to the lowest point of the inlet
+  rim against the run's gravity, ½ v² + ⅕ r² ω² < |g| Δh (``twin.cup_retention``, the rule of
+  ``twin run``'s collected mass too): a lower bound of what the cup keeps;
 * *collected*: retained at the end; *collection* = collected / mobilised %, mobilised = thrown:
   the centre rose more than a diameter above the initial bed top at some MuJoCo step (table
   4.36 relates the collected mass to the material the cutters remove; ``TwinRun.thrown``, the
@@ -75,6 +72,7 @@ import numpy as np
 
 from dem.beds import BedConfig
 from dem.schema import load
+from twin.cup_retention import CupCavity, cavity_of, cup_contents
 from twin.studies import SCENARIO_DIR, wall_plate, with_bed_seed
 
 GRAVITIES = {"1g": 9.81, "0p01g": 0.113}
@@ -97,8 +95,8 @@ BED_CENTRE_XY_M = (1.692, 0.0)
 """Bed centre under the cutters' free ends, which cut first (the cutters span x 1.686–1.718 m,
 y ±13.4 mm at home; inclined 30°, the lowest 6 mm of axis length reach 3 mm into the bed)."""
 
-CUP = {"length_m": 0.061, "width_m": 0.095, "height_m": 0.037, "wall_thickness_m": 0.001}
-"""Collection cup of table 4.34 (dem.geometry.collection_cup defaults)."""
+CUP = CupCavity()
+"""Cavity of the collection cup of table 4.34 (dem.geometry.collection_cup defaults)."""
 
 TRACK_EVERY = 10
 """MuJoCo steps (2 ms) between two cup-membership checks of :class:`CupTracker`."""
@@ -277,10 +275,9 @@ def collection_scenario(size: str, gravity: str, speed_rpm: int, retention: str 
              "part": "collection_cup",
              "params": {"retention": retention, "element_size_m": s.element_size_m},
              "material": "al6061"}]
-        t = CUP["wall_thickness_m"]
-        half = CUP["width_m"] / 2 - t
+        t, half, _ = CUP.semi_axes_m()
         volumes = {"cup": {"mesh": "cup", "min_m": [-half, t, t],
-                           "max_m": [half, CUP["length_m"] - t, CUP["height_m"]]}}
+                           "max_m": [half, CUP.length_m - t, CUP.height_m]}}
     twin = {
         "model": {"file": scene, "keyframe": "home"},
         "duration_s": duration_s,
@@ -346,113 +343,15 @@ def scenario(file: str) -> dict:
 # ------------------------------------------------------------------------------------ running
 
 
-def cavity_semi_axes_m() -> tuple[float, float, float]:
-    """(wall thickness t, semi-axis a across, semi-axis b along) of the cup's semi-elliptical
-    cavity (m, table 4.34 cup): its flat wall lies at y = t, its floor at z = t."""
-    t = CUP["wall_thickness_m"]
-    return t, CUP["width_m"] / 2 - t, CUP["length_m"] - 2 * t
-
-
-def cup_cavity(local_m: np.ndarray) -> np.ndarray:
-    """Mask of points (cup frame, ``[n, 3]`` m) inside the cup's cavity (table 4.34 cup)."""
-    t, a_in, b_in = cavity_semi_axes_m()
-    x, y, z = local_m[:, 0], local_m[:, 1], local_m[:, 2]
-    return ((z >= t) & (z <= CUP["height_m"]) & (y >= t)
-            & ((x / a_in) ** 2 + ((y - t) / b_in) ** 2 <= 1.0))
-
-
-def inlet_rim_m(n_points: int = 721) -> np.ndarray:
-    """Points (cup frame, ``[n_points, 3]`` m) on the edge of the cup's inlet opening (the
-    cavity's top face, z = height): the inner semi-elliptical arc, whose ends are the corners of
-    its straight edge along the flat wall (a straight edge is lowest at one of its ends)."""
-    t, a_in, b_in = cavity_semi_axes_m()
-    angle = np.linspace(0.0, math.pi, n_points)
-    return np.stack([a_in * np.cos(angle), t + b_in * np.sin(angle),
-                     np.full(n_points, CUP["height_m"])], axis=1)
-
-
-INLET_RIM_M = inlet_rim_m()
-"""The inlet rim of :func:`inlet_rim_m`, sampled every 0.25° (its lowest point is found to
-0.1 µm)."""
-
-
-def cannot_leave(local_m: np.ndarray, velocity_mps: np.ndarray,
-                 angular_velocity_radps: np.ndarray, radius_m: np.ndarray,
-                 up_local: np.ndarray, gravity_mps2: float) -> np.ndarray:
-    """Mask of grains in the cup that cannot leave it: mechanical energy per mass below that of
-    a grain at rest at the lowest point of the inlet rim.
-
-    ½ |v|² + ⅕ r² |ω|² < |g| (h_rim − h), with v, ω the grain's velocity and spin relative to
-    the cup, h its centre's height and h_rim the lowest rim point's (:data:`INLET_RIM_M`), both
-    along `up_local` (against gravity). Leaving takes the centre over the rim, and contacts
-    with the cup and settled grains only dissipate (friction turns spin into translation: a
-    spinning grain lands and rolls off), so such a grain stays unless a faster one strikes it
-    or the cup accelerates. A grain at or above the lowest rim point is never retained. At
-    zero gravity nothing is.
-
-    Args:
-        local_m: grain centres in the cup frame ``[n, 3]`` (m).
-        velocity_mps, angular_velocity_radps: relative to the cup ``[n, 3]`` (any frame).
-        radius_m: ``[n]``.
-        up_local: unit vector against gravity in the cup frame ``[3]``.
-        gravity_mps2: |g|.
-    """
-    rise_m = float((INLET_RIM_M @ up_local).min()) - local_m @ up_local
-    energy = 0.5 * np.einsum("ij,ij->i", velocity_mps, velocity_mps) + 0.2 * radius_m**2 * (
-        np.einsum("ij,ij->i", angular_velocity_radps, angular_velocity_radps))
-    return (rise_m > 0.0) & (energy < gravity_mps2 * rise_m)
-
-
-def cup_contents(run, mesh: int) -> tuple[np.ndarray, np.ndarray]:
-    """Masks ``[n]`` of the grains of a ``TwinRun`` inside the cavity of its coupled cup mesh
-    (index `mesh`, :func:`cup_cavity`) now, and of those that cannot leave it
-    (:func:`cannot_leave`, velocities and spin relative to the cup, against the run's gravity):
-    the one retention rule of the studies and of ``twin run``'s collected mass."""
-    import mujoco
-
-    state = run.sim.state
-    gravity = np.asarray(run.sim.config.gravity_mps2, float)
-    gravity_mps2 = float(np.linalg.norm(gravity))
-    up = -gravity / max(gravity_mps2, 1e-300)
-    position, quaternion, velocity, omega = run.coupler.frames()
-    origin = position[mesh]
-    rotation = np.zeros(9)
-    mujoco.mju_quat2Mat(rotation, quaternion[mesh])
-    rotation = rotation.reshape(3, 3)
-    local = (state.position_m - origin) @ rotation
-    inside = cup_cavity(local)
-    # the grains inside, in the cup's frame of motion
-    i = np.flatnonzero(inside)
-    relative = state.velocity_mps[i] - velocity[mesh] - np.cross(
-        omega[mesh], state.position_m[i] - origin)
-    retained = np.zeros(state.n, bool)
-    retained[i] = cannot_leave(local[i], relative, state.angular_velocity_radps[i] - omega[mesh],
-                               state.radius_m[i], rotation.T @ up, gravity_mps2)
-    return inside, retained
-
-
-def retained_mass_kg(run, mesh_name: str) -> float | None:
-    """Mass (kg) of the grains of a ``TwinRun`` its cup retains now (:func:`cup_contents`),
-    where the coupled mesh `mesh_name` is a ``collection_cup`` with the cavity of :data:`CUP`;
-    None for any other mesh (``twin run`` then counts the mass inside its volume's box)."""
-    body = next((b for b in run.config.coupling.bodies if b.mesh == mesh_name), None)
-    if (body is None or body.part != "collection_cup"
-            or any(body.params.get(key, value) != value for key, value in CUP.items())):
-        return None
-    _, retained = cup_contents(run, run.coupler.mesh_names.index(mesh_name))
-    return float(run.sim.state.mass_kg[retained].sum())
-
-
 class GrainTracker:
     """Wraps ``Coupler.step`` of a ``TwinRun`` to update, every :data:`TRACK_EVERY` MuJoCo
     steps, each grain's highest centre (``TwinRun.track_heights``) and, with a cup, which
     grains are inside its cavity (``inside`` now, ``entered`` at any check) and which of those
-    cannot leave it (``retained`` now, :func:`cup_contents`)."""
+    cannot leave it (``retained`` now, ``twin.cup_retention.cup_contents``)."""
 
     def __init__(self, run):
         self.run = run
-        names = run.coupler.mesh_names
-        self.mesh = names.index("cup") if "cup" in names else None
+        self.cavity = cavity_of(run, "cup")
         state = run.sim.state
         self.entered = np.zeros(state.n, bool)
         self.inside = np.zeros(state.n, bool)
@@ -470,10 +369,11 @@ class GrainTracker:
 
     def update(self) -> None:
         """Refresh the tracked quantities from the current particle and cup poses."""
+        # this runs inside Coupler.step, before TwinRun.run raises the heights of that step
         self.run.track_heights()
-        if self.mesh is None:
+        if self.cavity is None:
             return
-        self.inside, self.retained = cup_contents(self.run, self.mesh)
+        self.inside, self.retained = cup_contents(self.run, "cup", self.cavity)
         self.entered |= self.inside
         self.history.append((round(float(self.run.data.time), 6), int(self.inside.sum()),
                              int(self.entered.sum()), int(self.retained.sum())))
@@ -522,7 +422,7 @@ def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None) -> dic
     tracker = (GrainTracker if "cup" in run.coupler.mesh_names else FlowSampler)(run)
     results = run.run(out_dir)
     tracker.update()
-    if tracker.mesh is None:
+    if tracker.cavity is None:
         return {**results, **free_flow_figures(run, tracker)}
     counts = accounting(run, tracker, BedConfig(**raw["dem"]["particles"]["bed"]).box_m)
     entered = int(tracker.entered.sum())

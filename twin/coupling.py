@@ -35,6 +35,7 @@ update per step (body-frame origin velocity from ``cvel`` at the subtree COM, eq
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -189,6 +190,35 @@ class ServoDrive:
         data.ctrl[self.actuator_ids] = q + (self.kv * qd + self.inertia * qdd) / self.kp
 
 
+@dataclass(frozen=True)
+class MeshFrame:
+    """Pose and twist of a mesh's frame (world frame, SI): origin, rotation ``[3, 3]`` (its
+    columns are the mesh axes), velocity of the origin, angular velocity."""
+
+    origin_m: np.ndarray
+    rotation: np.ndarray
+    velocity_mps: np.ndarray
+    angular_velocity_radps: np.ndarray
+
+    @classmethod
+    def from_pose(cls, origin_m, quaternion_wxyz, velocity_mps=(0.0, 0.0, 0.0),
+                  angular_velocity_radps=(0.0, 0.0, 0.0)) -> MeshFrame:
+        rotation = np.zeros(9)
+        mujoco.mju_quat2Mat(rotation, np.asarray(quaternion_wxyz, dtype=float))
+        return cls(np.asarray(origin_m, float), rotation.reshape(3, 3),
+                   np.asarray(velocity_mps, float), np.asarray(angular_velocity_radps, float))
+
+    def to_local(self, points_m: np.ndarray) -> np.ndarray:
+        """World points ``[n, 3]`` (m) in the mesh frame."""
+        return (points_m - self.origin_m) @ self.rotation
+
+    def relative_velocity_mps(self, points_m: np.ndarray, velocity_mps: np.ndarray) -> np.ndarray:
+        """Velocities ``[n, 3]`` of world points ``[n, 3]`` relative to the moving frame (world
+        axes): v − v_o − ω × (x − o)."""
+        return velocity_mps - self.velocity_mps - np.cross(self.angular_velocity_radps,
+                                                           points_m - self.origin_m)
+
+
 class Coupler:
     """Steps MuJoCo and (optionally) the DEM together; see the module docstring.
 
@@ -253,6 +283,11 @@ class Coupler:
         omega = d.cvel[b, :3]
         velocity = d.cvel[b, 3:] + np.cross(omega, position - d.subtree_com[self._root_ids])
         return position, quaternion, velocity, omega
+
+    def mesh_frame(self, mesh: int) -> MeshFrame:
+        """The frame of coupled mesh `mesh` (index into ``mesh_names``) now."""
+        position, quaternion, velocity, omega = self.frames()
+        return MeshFrame.from_pose(position[mesh], quaternion[mesh], velocity[mesh], omega[mesh])
 
     def step(self) -> None:
         """Advance MuJoCo by one step and the DEM by ``substeps`` sub-steps, exchanging loads."""

@@ -59,6 +59,7 @@ from pathlib import Path
 import numpy as np
 
 from dem.schema import load
+from twin.coupling import MeshFrame
 from twin.disturbances import TABLE_4_41
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
@@ -501,11 +502,7 @@ def in_box(position_m: np.ndarray, frame_position_m: np.ndarray, frame_quaternio
            box: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     """bool[N]: which of the points `position_m` [N,3] lie in the box (min_m, max_m) of a frame
     at `frame_position_m` [3] turned by `frame_quaternion_wxyz` [4] (all world frame, m)."""
-    import mujoco
-
-    rotation = np.zeros(9)
-    mujoco.mju_quat2Mat(rotation, np.asarray(frame_quaternion_wxyz, dtype=float))
-    local = (position_m - frame_position_m) @ rotation.reshape(3, 3)
+    local = MeshFrame.from_pose(frame_position_m, frame_quaternion_wxyz).to_local(position_m)
     return np.all((local >= box[0]) & (local <= box[1]), axis=1)
 
 

@@ -15,7 +15,7 @@ thrown`, checked every MuJoCo step: the excavated sample; the studies' thrown gr
 of the particles more than a diameter away from where they started at the end, the disturbed
 bed included, is ``displaced_mass_kg``. The collected mass is
 taken at the end: where the collection volume belongs to a coupled ``collection_cup``, the mass
-the cup retains (``twin.collection_studies.cup_contents``: in the cavity with too little energy
+the cup retains (``twin.cup_retention``: in the cavity with too little energy
 in the cup's frame to rise over the lowest inlet-rim point, the studies' rule), otherwise the
 mass inside the volume's box; the mass inside the box is always reported too
 (``in_<volume>_box_mass_kg``: for a cup it includes the grains passing through), and
@@ -34,6 +34,7 @@ from dem.errors import InputError
 from dem.schema import load
 from dem.status import IN_REGION, NAMES as STATUS_NAMES
 from twin.coupling import Coupler, ServoDrive
+from twin.cup_retention import retained_mass_kg
 from twin.disturbances import DisturbanceModel
 from twin.lander_check import LanderCheck
 from twin.motions import MotionPlan
@@ -308,8 +309,6 @@ class TwinRun:
         results["loss_per_phase"] = loss
         name = self.config.collection_volume
         if name is not None:
-            from twin.collection_studies import retained_mass_kg
-
             in_box = float(series.volume_masses_kg()[series.volume_names.index(name)])
             retained = retained_mass_kg(self, self.config.volumes[name].mesh)
             collected = in_box if retained is None else retained
@@ -366,11 +365,8 @@ class _Series:
         """Particle mass (kg) inside each carried volume's box now ``[n_volumes]``."""
         s = self.run.sim.state
         out = np.zeros(len(self.volume_names))
-        position, quaternion, _, _ = self.run.coupler.frames()
         for j, (mesh, (lo, hi)) in enumerate(zip(self.volume_mesh, self.volume_box)):
-            rotation = np.zeros(9)
-            mujoco.mju_quat2Mat(rotation, quaternion[mesh])
-            local = (s.position_m - position[mesh]) @ rotation.reshape(3, 3)
+            local = self.run.coupler.mesh_frame(mesh).to_local(s.position_m)
             inside = np.all((local >= lo) & (local <= hi), axis=1)
             out[j] = s.mass_kg[inside].sum()
         return out

@@ -13,7 +13,7 @@ with the study module's own runner (``run_scoop_chain``, ``run_case``) and figur
   into the instrument chamber), ``spilled`` (sample grains resting elsewhere), ``bed`` (grains
   never in the sample);
 * Dual-Rasp collection (§4.3.2): ``collection_efficiency`` (retained by the cup at the end,
-  ``collection_studies.cup_contents``, over mobilised),
+  ``twin.cup_retention.cup_contents``, over mobilised),
   ``collected_mass_g``, ``retention``, ``entered_fraction``, and ``mass_in_region_g`` at the end:
   ``cup`` (retained), ``spilled`` (mobilised grains resting outside the cup or gone), ``bed`` (never
   mobilised).
