@@ -130,11 +130,12 @@ def test_every_particle_accounted_in_every_phase(chains):
             classes = ("in_scoop", "delivered", "in_flight", "lost", "in_bed")
             assert sum(row[c] for c in classes) == row["total"] == result["n_particles"], (
                 name, label, row)
-        # the in-scoop count at the end matches the runner's own carried-volume mass series (an
-        # independent computation); to 2 grains, as its last row is 10 MuJoCo steps earlier.
+        # the in-scoop count at the end matches the runner's own mass in the carried volume (an
+        # independent computation from the same end state and box): the same grains, so to
+        # half a grain (the float sum of the masses).
         grain_kg = 3000.0 * 4.0 / 3.0 * math.pi * studies.SCOOP_SIZES["ci"].radius_m ** 3
         in_scoop = result["accounting"]["end"]["in_scoop"]
-        assert abs(result["collected_mass_kg"] / grain_kg - in_scoop) <= 2.0, name
+        assert abs(result["collected_mass_kg"] / grain_kg - in_scoop) <= 0.5, name
         # per-phase losses add up to the total loss
         assert math.isclose(sum(result["loss_pct"].values()), result["total_loss_pct"],
                             abs_tol=1e-6)
