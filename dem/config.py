@@ -6,6 +6,7 @@ from typing import Any, Literal
 
 from dem.beds import BedConfig
 from dem.effects import EffectsConfig
+from dem.freeze import FreezeConfig
 from dem.schema import block, spec
 
 Vec3 = tuple[float, float, float]
@@ -129,3 +130,5 @@ class DemConfig:
                              gt=0, le=2)
     effects: EffectsConfig = spec("extra force terms, all off by default (dem.effects)",
                                   default=EffectsConfig())
+    freeze: FreezeConfig = spec("resting grains as fixed obstacles, off by default (dem.freeze)",
+                                default=FreezeConfig())

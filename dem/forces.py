@@ -24,7 +24,7 @@ from dem.neighbours import block_size
 
 @njit(cache=True, parallel=True)
 def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
-                    material_id, active, gravity_mps2, neighbours, count, shear, roll,
+                    material_id, active, frozen, gravity_mps2, neighbours, count, shear, roll,
                     reverse_start, reverse_slot, pair_out, plane_point_m, plane_normal,
                     plane_material, plane_shear, plane_roll, plane_mask, pair_params, dt_s, force_N,
                     torque_Nm, contact_count, overlap_ratio):
@@ -35,6 +35,10 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
         position_m, velocity_mps, angular_velocity_radps: [n, 3] state (velocities at the
             half step of velocity Verlet).
         radius_m, mass_kg: [n]. material_id: [n] int. active: [n] bool (others get zeros).
+        frozen: [n] bool, fixed obstacles (``dem.freeze``; not active): their pairs with
+            active grains are evaluated (the force acts on the active grain; the frozen row is
+            unused), pairs of two frozen grains and their plane contacts are skipped, histories
+            kept.
         gravity_mps2: float64[3].
         neighbours, count, shear, roll, reverse_start, reverse_slot, pair_out: the half
             neighbour list of ``dem.neighbours.NeighbourList`` (the kernel walks its compact
@@ -80,7 +84,7 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
             tz = torque_Nm[i, 2]
             contacts = contact_count[i]
             worst = overlap_ratio[i]
-            if active[i]:
+            if active[i] or frozen[i]:
                 ri = radius_m[i]
                 mi = mass_kg[i]
                 mat_i = material_id[i]
@@ -104,10 +108,14 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                     rj = radius_m[j]
                     dist2 = dx * dx + dy * dy + dz * dz
                     reach = ri + rj
-                    if dist2 >= reach * reach or not active[j]:
+                    if dist2 >= reach * reach or not (active[j] or frozen[j]):
                         for k in range(3):
                             shear[p, k] = 0.0
                             roll[p, k] = 0.0
+                        if p >= split[i]:
+                            reaction[p, 6] = 0.0
+                        continue
+                    if frozen[j] and not active[i]:  # two obstacles: no force, history kept
                         if p >= split[i]:
                             reaction[p, 6] = 0.0
                         continue
@@ -190,7 +198,7 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                         if gap < ri + 2.0 * margin_m[i]:
                             near |= np.int64(1) << p
                     near_planes[i] = near
-                visit = near_planes[i] | plane_mask[i]
+                visit = (near_planes[i] | plane_mask[i]) if active[i] else np.int64(0)
                 for p in range(n_planes if visit != 0 else 0):
                     bit = np.int64(1) << p
                     if not visit & bit:
@@ -296,15 +304,15 @@ def gather_reactions(active, pair_out, force_N, torque_Nm, contact_count, overla
 
 @njit(cache=True)
 def particle_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
-                    material_id, active, gravity_mps2, neighbours, count, shear, roll,
+                    material_id, active, frozen, gravity_mps2, neighbours, count, shear, roll,
                     reverse_start, reverse_slot, pair_out, plane_point_m, plane_normal,
                     plane_material, plane_shear, plane_roll, plane_mask, pair_params, dt_s, force_N,
                     torque_Nm, contact_count, overlap_ratio):
     """Set force, torque, contact count and worst overlap ratio of every particle: the two
     passes, ``pair_forces`` then ``gather_reactions`` (arguments of ``pair_forces``)."""
     pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
-                material_id, active, gravity_mps2, neighbours, count, shear, roll, reverse_start,
-                reverse_slot, pair_out, plane_point_m, plane_normal, plane_material, plane_shear,
-                plane_roll, plane_mask, pair_params, dt_s, force_N, torque_Nm, contact_count,
-                overlap_ratio)
+                material_id, active, frozen, gravity_mps2, neighbours, count, shear, roll,
+                reverse_start, reverse_slot, pair_out, plane_point_m, plane_normal, plane_material,
+                plane_shear, plane_roll, plane_mask, pair_params, dt_s, force_N, torque_Nm,
+                contact_count, overlap_ratio)
     gather_reactions(active, pair_out, force_N, torque_Nm, contact_count, overlap_ratio)

@@ -27,6 +27,7 @@ from dem import effects, materials, stepper
 from dem.config import DemConfig, MeshWallConfig, PlaneWallConfig
 from dem.errors import BlowUpError, InputError
 from dem.forces import particle_forces
+from dem.freeze import Freezer
 from dem.integrate import first_blowup, kick_drift, kick_status
 from dem.neighbours import NeighbourList
 from dem.schema import load
@@ -84,12 +85,13 @@ class Simulation:
         self._init_boxes(config)
         n = self.state.n
         self.active = self.state.status != OUT_OF_DOMAIN
+        self.frozen = np.zeros(n, bool)
+        self.freezer = Freezer(config.freeze, self.dt_s) if config.freeze.enabled else None
         self.overlap_ratio = np.zeros(n)
         self.max_radius_m = float(self.state.radius_m.max())
         self.neighbours = NeighbourList(n, config.skin_ratio * self.max_radius_m, self.max_radius_m,
                                         dt_s=self.dt_s)
-        self.neighbours.build(self.state.position_m, self.state.radius_m, self.active,
-                              self.state.velocity_mps)
+        self._build_neighbours()
         self._pack_meshes()
         self.terms: list[ForceTerm] = []
         effects.attach(self, config.effects)
@@ -319,13 +321,30 @@ class Simulation:
         if self.n_particles < PARALLEL_MIN_PARTICLES:
             numba.set_num_threads(1)
         try:
-            if self.terms:
-                for _ in range(int(n_steps)):
-                    self._python_step()
-            else:
-                self._compiled_steps(int(n_steps))
+            left = int(n_steps)
+            while left > 0:
+                steps = left
+                if self.freezer is not None:  # update the frozen set when due (dem.freeze)
+                    due = self.freezer.next_update(self.step_count)
+                    if due == self.step_count:
+                        self.freezer.update(self.state, self.active, self.frozen,
+                                            self.config.gravity_mps2, self.mesh_set)
+                        due += self.freezer.interval_steps
+                    steps = min(left, due - self.step_count)
+                if self.terms:
+                    for _ in range(steps):
+                        self._python_step()
+                else:
+                    self._compiled_steps(steps)
+                left -= steps
         finally:
             numba.set_num_threads(threads)
+
+    def _build_neighbours(self) -> None:
+        """Rebuild the neighbour list of the active and the frozen particles."""
+        s = self.state
+        self.neighbours.build(s.position_m, s.radius_m, self.active | self.frozen,
+                              s.velocity_mps)
 
     # ----------------------------------------------------------------------------- stepping
 
@@ -339,7 +358,7 @@ class Simulation:
         the extra terms (dt_s = 0: evaluate without advancing the contact histories)."""
         s, nl = self.state, self.neighbours
         particle_forces(s.position_m, s.velocity_mps, s.angular_velocity_radps, s.radius_m,
-                        s.mass_kg, s.material_id, self.active,
+                        s.mass_kg, s.material_id, self.active, self.frozen,
                         np.asarray(self.config.gravity_mps2, dtype=np.float64), nl.neighbours,
                         nl.count, nl.shear, nl.roll, nl.reverse_start, nl.reverse_slot,
                         nl.pair_out, self.plane_point_m, self.plane_normal,
@@ -358,7 +377,7 @@ class Simulation:
         kick_drift(*self._args_state(), dt)
         self.mesh_set.advance(dt)
         if self.neighbours.needs_rebuild(s.position_m, self.active):
-            self.neighbours.build(s.position_m, s.radius_m, self.active, s.velocity_mps)
+            self._build_neighbours()
         self._evaluate_forces(dt)
         self._kick_status()
         self.step_count += 1
@@ -380,10 +399,10 @@ class Simulation:
         while n_steps > 0:
             done, code, particle = stepper.run_steps(
                 n_steps, resume, s.position_m, s.velocity_mps, s.angular_velocity_radps,
-                s.radius_m, s.mass_kg, s.inertia_kgm2, s.material_id, self.active, s.status,
-                s.region_id, s.contact_count, s.force_N, s.torque_Nm, self.overlap_ratio,
-                gravity, nl.neighbours, nl.count, nl.shear, nl.roll, nl.reverse_start,
-                nl.reverse_slot, nl.pair_out, nl.reference_m, nl.margin2_m2,
+                s.radius_m, s.mass_kg, s.inertia_kgm2, s.material_id, self.active, self.frozen,
+                s.status, s.region_id, s.contact_count, s.force_N, s.torque_Nm,
+                self.overlap_ratio, gravity, nl.neighbours, nl.count, nl.shear, nl.roll,
+                nl.reverse_start, nl.reverse_slot, nl.pair_out, nl.reference_m, nl.margin2_m2,
                 self.plane_point_m, self.plane_normal,
                 self.plane_material, self.plane_shear, self.plane_roll, self.plane_mask,
                 self.tables.pair_params, *self._mesh_args(), self.domain_m, self.region_m,
@@ -391,7 +410,7 @@ class Simulation:
             self.step_count += done
             n_steps -= done
             if code == stepper.NEED_REBUILD:
-                nl.build(s.position_m, s.radius_m, self.active, s.velocity_mps)
+                self._build_neighbours()
                 resume = True
             elif code != stepper.DONE:
                 self._raise_blowup(code, particle)
@@ -417,6 +436,7 @@ class Simulation:
         """Copies of every array needed to continue bit for bit (``restore``)."""
         data = {k: getattr(self.state, k).copy() for k in _STATE_KEYS}
         data["step_count"] = np.array(self.step_count)
+        data["frozen"] = self.frozen.copy()
         rows, cols, shear, roll = self.neighbours.history_entries()
         data.update(pair_i=rows, pair_j=cols, pair_shear=shear, pair_roll=roll,
                     plane_shear=self.plane_shear.copy(), plane_roll=self.plane_roll.copy())
@@ -428,14 +448,14 @@ class Simulation:
         for k in _STATE_KEYS:
             getattr(self.state, k)[:] = data[k]
         self.step_count = int(data["step_count"])
-        self.active[:] = self.state.status != OUT_OF_DOMAIN
+        self.frozen[:] = data.get("frozen", False)
+        self.active[:] = (self.state.status != OUT_OF_DOMAIN) & ~self.frozen
         self.plane_shear[:] = data["plane_shear"]
         self.plane_roll[:] = data["plane_roll"]
         touched = np.any(self.plane_shear != 0, axis=2) | np.any(self.plane_roll != 0, axis=2)
         bits = np.left_shift(1, np.arange(touched.shape[1], dtype=np.int64))
         self.plane_mask[:] = (touched * bits).sum(axis=1)
-        self.neighbours.build(self.state.position_m, self.state.radius_m, self.active,
-                              self.state.velocity_mps)
+        self._build_neighbours()
         self.neighbours.set_history(data["pair_i"], data["pair_j"], data["pair_shear"],
                                     data["pair_roll"])
         self.mesh_set.restore({k[5:]: v for k, v in data.items() if k.startswith("mesh.")})

@@ -23,7 +23,7 @@ BLOWUP_OVERLAP = 3
 
 @njit(cache=True)
 def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_velocity_radps,
-              radius_m, mass_kg, inertia_kgm2, material_id, active, status, region_id,
+              radius_m, mass_kg, inertia_kgm2, material_id, active, frozen, status, region_id,
               contact_count, force_N, torque_Nm, overlap_ratio, gravity_mps2, neighbours, count,
               shear, roll, reverse_start, reverse_slot, pair_out, reference_m, margin2_m2,
               plane_point_m, plane_normal, plane_material, plane_shear, plane_roll, plane_mask,
@@ -52,7 +52,7 @@ def run_steps(n_steps, resume_after_drift, position_m, velocity_mps, angular_vel
             if excess > 0.0:
                 return s, NEED_REBUILD, -1
         pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass_kg,
-                    material_id, active, gravity_mps2, neighbours, count, shear, roll,
+                    material_id, active, frozen, gravity_mps2, neighbours, count, shear, roll,
                     reverse_start, reverse_slot, pair_out, plane_point_m, plane_normal,
                     plane_material, plane_shear, plane_roll, plane_mask, pair_params, dt_s,
                     force_N, torque_Nm, contact_count, overlap_ratio)
