@@ -5,8 +5,8 @@ The first pass loops over the ``BLOCKS`` blocks of consecutive particles of
 pairs (i, j > i) of the half neighbour list with the contact law of :mod:`dem.contact` (its scalar
 form: no array views in the hot loop), adds them to i, and adds the reaction to row j when j is in
 the same block (so a block writes only its own rows: race free with ``parallel=True``) or stores
-it per pair when j is in a later block. The second pass adds to each j the stored reactions of
-its crossing pairs, in increasing i. Every sum runs in an order fixed by the list (blocks do not
+it, in the slot the list gives that crossing pair, when j is in a later block. The second pass
+adds to each j the stored reactions of its crossing pairs (consecutive slots), in increasing i. Every sum runs in an order fixed by the list (blocks do not
 depend on the thread count; pairs out of contact add nothing), so results do not depend on the
 thread count or on when the list was rebuilt.
 """
@@ -59,6 +59,7 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
     n_planes = plane_point_m.shape[0]
     start = pair_out.start
     partner = pair_out.partner
+    cross_slot = pair_out.cross_slot
     reaction = pair_out.reaction
     near_planes = pair_out.near_planes
     planes_stale = pair_out.planes_stale[0] != 0
@@ -113,7 +114,7 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                             shear[p, k] = 0.0
                             roll[p, k] = 0.0
                         if p >= split[i]:
-                            reaction[p, 6] = 0.0
+                            reaction[cross_slot[p], 6] = 0.0
                         continue
                     if frozen[j] and not active[i]:  # two obstacles: no force, history kept
                         if p >= split[i]:
@@ -181,14 +182,15 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                         if delta > overlap_ratio[j] * r_min:
                             overlap_ratio[j] = delta / r_min
                     else:
-                        reaction[p, 0] = -cfx
-                        reaction[p, 1] = -cfy
-                        reaction[p, 2] = -cfz
-                        reaction[p, 3] = -mx - arm_j * cx
-                        reaction[p, 4] = -my - arm_j * cy
-                        reaction[p, 5] = -mz - arm_j * cz
-                        reaction[p, 6] = delta
-                        reaction[p, 7] = r_min
+                        k = cross_slot[p]
+                        reaction[k, 0] = -cfx
+                        reaction[k, 1] = -cfy
+                        reaction[k, 2] = -cfz
+                        reaction[k, 3] = -mx - arm_j * cx
+                        reaction[k, 4] = -my - arm_j * cy
+                        reaction[k, 5] = -mz - arm_j * cz
+                        reaction[k, 6] = delta
+                        reaction[k, 7] = r_min
                 if planes_stale:
                     near = np.int64(0)
                     for p in range(n_planes):
@@ -247,7 +249,7 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
             else:
                 near_planes[i] = 0
                 for p in range(split[i], start[i + 1]):  # a particle that left: no reactions
-                    reaction[p, 6] = 0.0
+                    reaction[cross_slot[p], 6] = 0.0
             force_N[i, 0] = fx
             force_N[i, 1] = fy
             force_N[i, 2] = fz
@@ -272,18 +274,17 @@ def gather_crossing(j, pair_out, force_N, torque_Nm, contact_count, overlap_rati
     contacts = contact_count[j]
     worst = overlap_ratio[j]
     for k in range(pair_out.cross_start[j], pair_out.cross_start[j + 1]):
-        p = pair_out.cross_pair[k]
-        delta = reaction[p, 6]
+        delta = reaction[k, 6]
         if delta > 0.0:
-            fx += reaction[p, 0]
-            fy += reaction[p, 1]
-            fz += reaction[p, 2]
-            tx += reaction[p, 3]
-            ty += reaction[p, 4]
-            tz += reaction[p, 5]
+            fx += reaction[k, 0]
+            fy += reaction[k, 1]
+            fz += reaction[k, 2]
+            tx += reaction[k, 3]
+            ty += reaction[k, 4]
+            tz += reaction[k, 5]
             contacts += 1
-            if delta > worst * reaction[p, 7]:
-                worst = delta / reaction[p, 7]
+            if delta > worst * reaction[k, 7]:
+                worst = delta / reaction[k, 7]
     force_N[j, 0] = fx
     force_N[j, 1] = fy
     force_N[j, 2] = fz

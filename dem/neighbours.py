@@ -7,8 +7,8 @@ history ``shear[P, 3]`` and ``roll[P, 3]`` and the reaction scratch, hold no pad
 front to back. Each pair is evaluated once, from its lower index. The force kernel works on
 ``BLOCKS`` blocks of consecutive particles: a pair within a block adds its reaction to j at
 once, a pair crossing into a later block (the tail ``split[i]:start[i + 1]`` of a row) stores it,
-and the reverse index of the crossing pairs (``cross_start``, ``cross_pair``) lets a second pass
-gather them by j. ``reverse_start[n+1]`` with ``reverse_slot[P]`` lists every pair by its second
+grouped by j (``cross_start``; ``cross_slot`` gives each crossing pair its row there) lets a second
+pass read them front to back. ``reverse_start[n+1]`` with ``reverse_slot[P]`` lists every pair by its second
 member j (slots i * capacity + b of ``neighbours``, i increasing) for other pair terms.
 
 Each particle has a margin s_i, a pair is listed when ``|x_i - x_j| < R_i + R_j + s_i + s_j``, and
@@ -260,10 +260,11 @@ def _fill_wide(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, ny, n
 
 @njit(cache=True)
 def _compact(neighbours, count, start, partner, split, reverse_start, reverse_slot, cross_start,
-             cross_pair):
+             cross_slot):
     """Fill the CSR rows (``start``, ``partner``, ``split``), the reverse index of all pairs
-    grouped by j, i increasing (``reverse_start``, ``reverse_slot`` = i * capacity + b) and that
-    of the pairs that cross a block boundary (``cross_start``, ``cross_pair`` = pair index)."""
+    grouped by j, i increasing (``reverse_start``, ``reverse_slot`` = i * capacity + b) and the
+    slots of the pairs that cross a block boundary in the same grouping (``cross_start``;
+    ``cross_slot[p]``, the slot of crossing pair p)."""
     n, capacity = neighbours.shape
     block = block_size(n)
     start[0] = 0
@@ -292,7 +293,7 @@ def _compact(neighbours, count, start, partner, split, reverse_start, reverse_sl
             reverse_slot[fill[j]] = i * capacity + b
             fill[j] += 1
             if start[i] + b >= split[i]:
-                cross_pair[cross_fill[j]] = start[i] + b
+                cross_slot[start[i] + b] = cross_fill[j]
                 cross_fill[j] += 1
 
 
@@ -357,11 +358,13 @@ class PairTable(NamedTuple):
         partner: [P] int32, the second member j > i of each pair, increasing along a row.
         split: [n] int64, the pairs ``split[i]:start[i + 1]`` of row i cross into a later block
             (``block_size``); those before it have j in the block of i.
-        cross_start, cross_pair: [n + 1] int64 and [P] int32, the crossing pairs grouped by j
-            (pair indices, i increasing).
-        reaction: [P, 8] float64 scratch, one cache line a pair, written for crossing pairs
-            only: force (N) and torque (N m) of the pair on j, its overlap (m; 0 when not in
-            contact) and smaller radius (m).
+        cross_start: [n + 1] int64, the crossing pairs of particle j (as its second member) have
+            the slots ``cross_start[j]:cross_start[j + 1]``, i increasing.
+        cross_slot: [P] int32, the slot of each crossing pair (the entries of other pairs are
+            not used).
+        reaction: [C, 8] float64 scratch, a row per slot of the C crossing pairs, so that the
+            gather pass reads it front to back: force (N) and torque (N m) of the pair on j,
+            its overlap (m; 0 when not in contact) and smaller radius (m).
         near_planes: [n] int64, bit p set when plane p was within reach of particle i at the
             build (gap below R_i + 2 s_i); the kernels visit only these planes (and those with
             history).
@@ -373,7 +376,7 @@ class PairTable(NamedTuple):
     partner: np.ndarray
     split: np.ndarray
     cross_start: np.ndarray
-    cross_pair: np.ndarray
+    cross_slot: np.ndarray
     reaction: np.ndarray
     near_planes: np.ndarray
     planes_stale: np.ndarray
@@ -456,12 +459,14 @@ class NeighbourList:
         old = self.pair_out
         pairs = int(self.count.sum())
         table = PairTable(np.empty(n + 1, np.int64), np.empty(pairs, np.int32), old.split,
-                          old.cross_start, np.empty(pairs, np.int32),
-                          old.reaction if len(old.reaction) == pairs else np.zeros((pairs, 8)),
+                          old.cross_start, np.empty(pairs, np.int32), old.reaction,
                           old.near_planes, np.ones(1, np.int64), self.margin_m)
         self.reverse_slot = np.empty(pairs, np.int64)
         _compact(self.neighbours, self.count, table.start, table.partner, table.split,
-                 self.reverse_start, self.reverse_slot, table.cross_start, table.cross_pair)
+                 self.reverse_start, self.reverse_slot, table.cross_start, table.cross_slot)
+        crossing = int(table.cross_start[n])
+        if len(old.reaction) != crossing:
+            table = table._replace(reaction=np.zeros((crossing, 8)))
         shear = np.empty((pairs, 3))
         roll = np.empty((pairs, 3))
         _remap_history(old.start, old.partner, self.shear, self.roll, table.start,
