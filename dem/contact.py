@@ -88,12 +88,14 @@ def contact_force(delta_n, normal, v_rel, w_rel, r_eff, m_eff, r_roll, params, s
     return out[0], out[1], out[2], out[3], out[4], out[5]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def contact_force_scalar(delta_n, nx, ny, nz, vx, vy, vz, wx, wy, wz, r_eff, m_eff, r_roll,
                          e_eff, g_eff, gamma_n_coef, gamma_t_coef, visco_coef, mu_s, mu_r,
                          clamp, s0, s1, s2, q0, q1, q2, dt):
     """``contact_force`` on scalars, for hot loops (no array views): the pair row is passed as
-    its ``PAIR_*`` entries and the histories by value.
+    its ``PAIR_*`` entries and the histories by value. Inlined, with ``_exact_normal_force``,
+    into its callers: as calls, their arguments and the register spills around them cost 7-8 %
+    of ``dem.forces.pair_forces`` (measured, session 7).
 
     Returns:
         (fx, fy, fz, mx, my, mz, s0, s1, s2, q0, q1, q2): force, rolling torque, and the updated
@@ -162,7 +164,7 @@ def contact_force_scalar(delta_n, nx, ny, nz, vx, vy, vz, wx, wy, wz, r_eff, m_e
     return (fn * nx + ftx, fn * ny + fty, fn * nz + ftz, mx, my, mz, s0, s1, s2, q0, q1, q2)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _exact_normal_force(delta_n, vn, kn, gamma_hertz, gamma_visco, m_eff, dt):
     """Normal force of the exact mode (and of ``velocity_dependent_restitution``), >= 0.
 
