@@ -6,9 +6,10 @@ pairs (i, j > i) of the half neighbour list with the contact law of :mod:`dem.co
 form: no array views in the hot loop), adds them to i, and adds the reaction to row j when j is in
 the same block (so a block writes only its own rows: race free with ``parallel=True``) or stores
 it, in the slot the list gives that crossing pair, when j is in a later block. The second pass
-adds to each j the stored reactions of its crossing pairs (consecutive slots), in increasing i. Every sum runs in an order fixed by the list (blocks do not
-depend on the thread count; pairs out of contact add nothing), so results do not depend on the
-thread count or on when the list was rebuilt.
+adds to each j the stored reactions of its crossing pairs (consecutive slots), in increasing i.
+Every sum runs in an order fixed by the list (blocks do not depend on the thread count; pairs out
+of contact add nothing), so results do not depend on the thread count or on when the list was
+rebuilt.
 """
 
 import math
@@ -66,9 +67,11 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
     margin_m = pair_out.margin_m
     split = pair_out.split
     block = block_size(n)
+    # particle, pair and material indices are unsigned (np.uint64): numba adds a negative-index
+    # wrap to every access with a signed index, which cost 12-17 % of this kernel (measured)
     for blk in prange((n + block - 1) // block):
-        first = blk * block
-        last = min(n, first + block)
+        first = np.uint64(blk * block)
+        last = np.uint64(min(n, blk * block + block))
         for i in range(first, last):
             for k in range(3):
                 force_N[i, k] = 0.0
@@ -88,7 +91,7 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
             if active[i] or frozen[i]:
                 ri = radius_m[i]
                 mi = mass_kg[i]
-                mat_i = material_id[i]
+                mat_i = np.uint64(material_id[i])
                 xi = position_m[i, 0]
                 yi = position_m[i, 1]
                 zi = position_m[i, 2]
@@ -101,8 +104,9 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                 fx += mi * gravity_mps2[0]
                 fy += mi * gravity_mps2[1]
                 fz += mi * gravity_mps2[2]
-                for p in range(start[i], start[i + 1]):
-                    j = partner[p]
+                split_i = np.uint64(split[i])
+                for p in range(np.uint64(start[i]), np.uint64(start[i + np.uint64(1)])):
+                    j = np.uint64(partner[p])
                     dx = xi - position_m[j, 0]
                     dy = yi - position_m[j, 1]
                     dz = zi - position_m[j, 2]
@@ -113,8 +117,8 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                         for k in range(3):
                             shear[p, k] = 0.0
                             roll[p, k] = 0.0
-                        if p >= split[i]:
-                            reaction[cross_slot[p], 6] = 0.0
+                        if p >= split_i:
+                            reaction[np.uint64(cross_slot[p]), 6] = 0.0  # no contact
                         continue
                     if frozen[j] and not active[i]:  # two obstacles: no force, history kept
                         if p >= split[i]:
@@ -141,7 +145,7 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                     inv_sum = 1.0 / ((ri + rj) * (mi + mj))  # one division for R* and m*
                     r_eff = ri * rj * (mi + mj) * inv_sum
                     m_eff = mi * mj * (ri + rj) * inv_sum
-                    mat_j = material_id[j]
+                    mat_j = np.uint64(material_id[j])
                     (cfx, cfy, cfz, mx, my, mz, shear[p, 0], shear[p, 1], shear[p, 2],
                      roll[p, 0], roll[p, 1], roll[p, 2]) = contact_force_scalar(
                         delta, nx, ny, nz, vrx, vry, vrz, wxi - angular_velocity_radps[j, 0],
@@ -171,7 +175,7 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                         worst = delta / r_min
                     # reaction on j: -F at the arm a_j along n, and -M_roll; into row j if j is in
                     # this block (it is later in it), else stored for the gather pass
-                    if p < split[i]:
+                    if p < split_i:
                         force_N[j, 0] -= cfx
                         force_N[j, 1] -= cfy
                         force_N[j, 2] -= cfz
@@ -182,15 +186,15 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                         if delta > overlap_ratio[j] * r_min:
                             overlap_ratio[j] = delta / r_min
                     else:
-                        k = cross_slot[p]
-                        reaction[k, 0] = -cfx
-                        reaction[k, 1] = -cfy
-                        reaction[k, 2] = -cfz
-                        reaction[k, 3] = -mx - arm_j * cx
-                        reaction[k, 4] = -my - arm_j * cy
-                        reaction[k, 5] = -mz - arm_j * cz
-                        reaction[k, 6] = delta
-                        reaction[k, 7] = r_min
+                        slot = np.uint64(cross_slot[p])
+                        reaction[slot, 0] = -cfx
+                        reaction[slot, 1] = -cfy
+                        reaction[slot, 2] = -cfz
+                        reaction[slot, 3] = -mx - arm_j * cx
+                        reaction[slot, 4] = -my - arm_j * cy
+                        reaction[slot, 5] = -mz - arm_j * cz
+                        reaction[slot, 6] = delta
+                        reaction[slot, 7] = r_min
                 if planes_stale:
                     near = np.int64(0)
                     for p in range(n_planes):
@@ -248,7 +252,7 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                         worst = delta / ri
             else:
                 near_planes[i] = 0
-                for p in range(split[i], start[i + 1]):  # a particle that left: no reactions
+                for p in range(split[i], start[i + np.uint64(1)]):  # it left: no reactions
                     reaction[cross_slot[p], 6] = 0.0
             force_N[i, 0] = fx
             force_N[i, 1] = fy
