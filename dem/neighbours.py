@@ -6,10 +6,11 @@ the pairs of i are ``start[i]:start[i + 1]``, in row order), so that the per-pai
 history ``shear[P, 3]`` and ``roll[P, 3]`` and the reaction scratch, hold no padding and are read
 front to back. Each pair is evaluated once, from its lower index. The force kernel works on
 ``BLOCKS`` blocks of consecutive particles: a pair within a block adds its reaction to j at
-once, a pair crossing into a later block (the tail ``split[i]:start[i + 1]`` of a row) stores it,
-grouped by j (``cross_start``; ``cross_slot`` gives each crossing pair its row there) lets a second
-pass read them front to back. ``reverse_start[n+1]`` with ``reverse_slot[P]`` lists every pair by its second
-member j (slots i * capacity + b of ``neighbours``, i increasing) for other pair terms.
+once, a pair crossing into a later block (the tail ``split[i]:start[i + 1]`` of a row) stores it
+in its slot ``cross_slot[p]`` of the reaction scratch, where the slots of the crossing pairs of
+each j are consecutive (``cross_start``), so that a second pass reads them front to back.
+``reverse_start[n+1]`` with ``reverse_slot[P]`` lists every pair by its second member j (slots
+i * capacity + b of ``neighbours``, i increasing) for other pair terms.
 
 Each particle has a margin s_i, a pair is listed when ``|x_i - x_j| < R_i + R_j + s_i + s_j``, and
 the list stays valid until some particle has moved more than its margin since the build
