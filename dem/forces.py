@@ -267,7 +267,8 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
 
 @njit(cache=True, inline="always")
 def gather_crossing(j, pair_out, force_N, torque_Nm, contact_count, overlap_ratio):
-    """Add to row j the stored reactions of its pairs that cross from an earlier block."""
+    """Add to row j (np.uint64) the stored reactions of its pairs that cross from an earlier
+    block."""
     reaction = pair_out.reaction
     fx = force_N[j, 0]
     fy = force_N[j, 1]
@@ -277,7 +278,8 @@ def gather_crossing(j, pair_out, force_N, torque_Nm, contact_count, overlap_rati
     tz = torque_Nm[j, 2]
     contacts = contact_count[j]
     worst = overlap_ratio[j]
-    for k in range(pair_out.cross_start[j], pair_out.cross_start[j + 1]):
+    for k in range(np.uint64(pair_out.cross_start[j]),
+                   np.uint64(pair_out.cross_start[j + np.uint64(1)])):
         delta = reaction[k, 6]
         if delta > 0.0:
             fx += reaction[k, 0]
@@ -304,7 +306,8 @@ def gather_reactions(active, pair_out, force_N, torque_Nm, contact_count, overla
     """The second pass: ``gather_crossing`` for every active particle."""
     for j in prange(active.shape[0]):
         if active[j]:
-            gather_crossing(j, pair_out, force_N, torque_Nm, contact_count, overlap_ratio)
+            gather_crossing(np.uint64(j), pair_out, force_N, torque_Nm, contact_count,
+                            overlap_ratio)
 
 
 @njit(cache=True)

@@ -16,6 +16,7 @@ bits.
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from dem.forces import gather_crossing
@@ -100,7 +101,7 @@ def kick_drift_moved(position_m, velocity_mps, angular_velocity_radps, force_N, 
     n_chunks = (n + CHUNK - 1) // CHUNK
     for c in prange(n_chunks):
         worst = 0.0
-        for i in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
+        for i in range(np.uint64(c * CHUNK), np.uint64(min(n, (c + 1) * CHUNK))):
             if not active[i]:
                 continue
             _half_kick(i, velocity_mps, angular_velocity_radps, force_N, torque_Nm, mass_kg,
@@ -151,7 +152,8 @@ def kick_status_blowup(position_m, velocity_mps, angular_velocity_radps, force_N
     n_chunks = (n + CHUNK - 1) // CHUNK
     for c in prange(n_chunks):
         chunk_first[2 * c] = 0
-        for i in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
+        # unsigned particle index: no negative-index wrap per array access (as dem.forces)
+        for i in range(np.uint64(c * CHUNK), np.uint64(min(n, (c + 1) * CHUNK))):
             if not active[i]:
                 continue
             if gather:
@@ -172,7 +174,7 @@ def kick_status_blowup(position_m, velocity_mps, angular_velocity_radps, force_N
     return 0, -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _inside(position_m, i, box):
     return (box[0] <= position_m[i, 0] <= box[1] and box[2] <= position_m[i, 1] <= box[3]
             and box[4] <= position_m[i, 2] <= box[5])
