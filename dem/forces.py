@@ -120,9 +120,9 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                         if p >= split_i:
                             reaction[np.uint64(cross_slot[p]), 6] = 0.0  # no contact
                         continue
-                    if frozen[j] and not active[i]:  # two obstacles: no force, history kept
-                        if p >= split[i]:
-                            reaction[p, 6] = 0.0
+                    if not active[i] and frozen[j]:  # two obstacles: no force, history kept
+                        if p >= split_i:
+                            reaction[np.uint64(cross_slot[p]), 6] = 0.0
                         continue
                     dist = math.sqrt(dist2)
                     inv = 1.0 / dist
