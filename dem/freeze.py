@@ -16,15 +16,23 @@ At an update, with H = ``interval_s`` (the time to the next update) and |g| grav
   |x_i − x_j| < r_i + r_j + 2 r_max + (|v_i| + |g| H) H (its own travel, plus one grain between
   them that it may strike on), or when it lies within ``tool_distance_m`` plus the travel
   (point-speed bound × H) of a *moving* mesh: a mesh whose points may move at ``speed_mps`` or
-  more (|v_o| + |ω| × the farthest vertex from the frame origin), distance taken to the mesh's
-  bounding box in its own frame;
+  more (|v_o| + |ω| × the farthest vertex from the frame origin), or one of ``awake_meshes``,
+  distance taken to the mesh's bounding box in its own frame;
 * an active grain *freezes* when it touches something (contact count > 0), moves slower than
   ``speed_mps`` (|v| and r|ω|), lies farther than ``tool_distance_m`` from every moving mesh and
-  no waker could reach it (the wake rule above, so no grain freezes and wakes at once).
+  no waker could reach it (the wake rule above, so no grain freezes and wakes at once);
+* with ``settled_below_z_m``, a grain whose centre has stayed below that height at every update
+  since ``start_s`` is no waker and, touching something, freezes whatever its speed (still not
+  near a moving mesh nor in a waker's reach): the bed below a height is dropped from the active
+  set while nothing comes near it; a grain that was above it (thrown, or falling from the cup)
+  keeps the speed rule, so it lands and bounces as before.
 
 What it changes, by construction: between two updates a frozen grain does not yield to a grain
 slower than ``speed_mps`` resting on it, nor to a push passed on through two or more active grains
-(it acts as a rigid wall there); a mesh slower than ``speed_mps`` does not touch frozen grains.
+(it acts as a rigid wall there, of infinite mass: a grain bounces off it harder than off a free
+grain); frozen grains touch no mesh: a mesh slower than ``speed_mps`` passes through them and a
+tool resting on them does not feel them (name it in ``awake_meshes`` to keep the grains near it
+active); a grain creeping slower than ``speed_mps`` stops.
 Measured effects: docs/dual_rasp_studies.md ("What the cup keeps").
 """
 
@@ -35,6 +43,7 @@ import math
 import numpy as np
 from numba import njit
 
+from dem.errors import InputError
 from dem.schema import block, spec
 
 
@@ -51,6 +60,13 @@ class FreezeConfig:
                                   unit="m", default=0.005, ge=0)
     interval_s: float = spec("time between two updates of the frozen set (rounded to whole "
                              "steps, at least one)", unit="s", default=0.002, gt=0)
+    awake_meshes: list[str] = spec("meshes that count as moving whatever their speed (no grain "
+                                   "freezes near them, e.g. a cup whose contents are measured)",
+                                   default=[])
+    settled_below_z_m: float | None = spec(
+        "grains whose centre has stayed below this height (world z) since start_s count as at "
+        "rest whatever their speed while they touch something, and wake no frozen grain: a bed "
+        "whose own slow settling does not matter (null: off)", unit="m", default=None)
 
 
 class Freezer:
@@ -67,6 +83,7 @@ class Freezer:
         self.horizon_s = self.interval_steps * dt_s
         self.start_step = int(math.ceil(config.start_s / dt_s - 1e-9))
         self.updates = 0
+        self.rose: np.ndarray | None = None  # above settled_below_z_m at an update since start
         self._n_meshes = -1  # the meshes' boxes and extents, computed at the first update
 
     def next_update(self, step: int) -> int:
@@ -93,11 +110,19 @@ class Freezer:
         position, _, rotation, linear, angular = mesh_set.motion
         point_speed = (np.linalg.norm(linear, axis=1)
                        + np.linalg.norm(angular, axis=1) * self._extent_m)
-        moving = point_speed >= c.speed_mps
+        unknown = sorted(set(c.awake_meshes) - set(mesh_set.names))
+        if unknown:
+            raise InputError("dem.freeze.awake_meshes", f"no mesh {unknown[0]!r}; meshes: "
+                             f"{', '.join(mesh_set.names)}")
+        moving = (point_speed >= c.speed_mps) | np.isin(mesh_set.names, c.awake_meshes)
+        settled_z = -math.inf if c.settled_below_z_m is None else c.settled_below_z_m
+        if self.rose is None:
+            self.rose = np.zeros(len(frozen), bool)
+        self.rose |= state.position_m[:, 2] >= settled_z
         woken = update_frozen(state.position_m, state.velocity_mps, state.angular_velocity_radps,
                               state.radius_m, state.contact_count, active, frozen,
                               float(np.linalg.norm(gravity_mps2)), c.speed_mps,
-                              c.tool_distance_m, self.horizon_s, position[moving],
+                              c.tool_distance_m, self.horizon_s, self.rose, position[moving],
                               rotation[moving], box[moving], point_speed[moving] * self.horizon_s)
         self.updates += 1
         return int(frozen.sum()), int(woken)
@@ -137,8 +162,8 @@ def _cell_key(ix, iy, iz, mask):
 
 @njit(cache=True)
 def update_frozen(position_m, velocity_mps, angular_velocity_radps, radius_m, contact_count,
-                  active, frozen, gravity_mps2, speed_mps, tool_m, horizon_s, mesh_origin,
-                  mesh_rotation, mesh_box, mesh_travel):
+                  active, frozen, gravity_mps2, speed_mps, tool_m, horizon_s, rose,
+                  mesh_origin, mesh_rotation, mesh_box, mesh_travel):
     """One update of the frozen set (module docstring), in place on `active` and `frozen`.
 
     The frozen-or-resting candidates are hashed in cells of 2 r_max; each waker visits the cells
@@ -150,7 +175,8 @@ def update_frozen(position_m, velocity_mps, angular_velocity_radps, radius_m, co
         active, frozen: [n] bool (a frozen grain is not active; out-of-domain grains are
             neither).
         gravity_mps2: |g|. speed_mps, tool_m, horizon_s: the rule's threshold, tool distance and
-            time to the next update.
+            time to the next update. rose: [n] bool, False for the grains that stayed below
+            ``settled_below_z_m`` (all True without it).
         mesh_origin [K, 3], mesh_rotation [K, 3, 3], mesh_box [K, 6], mesh_travel [K]: the
             moving meshes (frame origin, rotation whose columns are the mesh axes, box in the
             mesh frame, point-speed bound × horizon).
@@ -172,7 +198,10 @@ def update_frozen(position_m, velocity_mps, angular_velocity_radps, radius_m, co
             w = radius_m[i] * math.sqrt(angular_velocity_radps[i, 0] ** 2
                                         + angular_velocity_radps[i, 1] ** 2
                                         + angular_velocity_radps[i, 2] ** 2)
-            if v >= speed_mps or w >= speed_mps or contact_count[i] == 0:
+            settled = not rose[i]
+            if settled and contact_count[i] == 0:
+                continue  # hopping in the bed: neither waker nor candidate
+            if not settled and (v >= speed_mps or w >= speed_mps or contact_count[i] == 0):
                 waker[i] = True
             elif not _near_tool(i, position_m, tool_m, mesh_origin, mesh_rotation, mesh_box,
                                 mesh_travel):

@@ -437,6 +437,8 @@ class Simulation:
         data = {k: getattr(self.state, k).copy() for k in _STATE_KEYS}
         data["step_count"] = np.array(self.step_count)
         data["frozen"] = self.frozen.copy()
+        if self.freezer is not None and self.freezer.rose is not None:
+            data["freeze.rose"] = self.freezer.rose.copy()
         rows, cols, shear, roll = self.neighbours.history_entries()
         data.update(pair_i=rows, pair_j=cols, pair_shear=shear, pair_roll=roll,
                     plane_shear=self.plane_shear.copy(), plane_roll=self.plane_roll.copy())
@@ -449,6 +451,8 @@ class Simulation:
             getattr(self.state, k)[:] = data[k]
         self.step_count = int(data["step_count"])
         self.frozen[:] = data.get("frozen", False)
+        if self.freezer is not None and "freeze.rose" in data:
+            self.freezer.rose = data["freeze.rose"].copy()
         self.active[:] = (self.state.status != OUT_OF_DOMAIN) & ~self.frozen
         self.plane_shear[:] = data["plane_shear"]
         self.plane_roll[:] = data["plane_roll"]

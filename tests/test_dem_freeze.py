@@ -108,24 +108,52 @@ def test_resting_grains_freeze_and_a_falling_grain_wakes_them_before_it_arrives(
     assert sim.state.position_m[9, 2] > rest[4, 2] + R
 
 
-def test_no_grain_freezes_near_a_moving_mesh():
+@pytest.mark.parametrize("speed_mps, awake", [(0.01, []), (0.0, ["plate"])])
+def test_no_grain_freezes_near_a_moving_mesh(speed_mps, awake):
     # A square plate (a 4-sided prism: vertices at ±1.5 mm on x and y, 1 mm thick, over the
-    # layer's x span and height) slides along x at 10 mm/s, twice the freeze speed; its box lies
-    # 3.6 / 2.55 / 1.5 mm from the rows at y = 0 / 1.05 / 2.1 mm (it never touches them). With
-    # tool_distance_m = 2 mm the two far rows freeze, the near row does not.
+    # layer's x span and height) slides along x at 10 mm/s, twice the freeze speed, or stands
+    # still but is named in awake_meshes; its box lies 3.6 / 2.55 / 1.5 mm from the rows at
+    # y = 0 / 1.05 / 2.1 mm (it never touches them). With tool_distance_m = 2 mm the two far
+    # rows freeze, the near row does not.
     freeze = {"enabled": True, "speed_mps": 0.005, "tool_distance_m": 0.002,
-              "interval_s": 2e-4}
+              "interval_s": 2e-4, "awake_meshes": awake}
     raw = block(layer(), freeze)
     raw["walls"].append({"type": "mesh", "name": "plate", "material": "al",
                          "generator": "lander_deck",
                          "params": {"n_sides": 4, "circumradius_m": 0.0015, "thickness_m": 0.001},
                          "position_m": [2.1 * R, 0.0051, 0.0],
-                         "linear_velocity_mps": [0.01, 0.0, 0.0]})
+                         "linear_velocity_mps": [speed_mps, 0.0, 0.0]})
     sim = Simulation.from_dict(raw)
     sim.step(15000)
     y = sim.state.position_m[:, 1]
     assert sim.frozen[y < 0.0015].all() and sim.frozen.sum() == 6
     assert not sim.frozen[y > 0.0015].any()
+    raw["freeze"]["awake_meshes"] = ["cup"]
+    with pytest.raises(InputError, match="awake_meshes"):
+        Simulation.from_dict(raw).step(1)
+
+
+def test_grains_below_the_settled_height_freeze_whatever_their_speed():
+    # With settled_below_z_m = 2 R the layer (resting on the floor) sliding at 50 mm/s, ten
+    # times the freeze speed, freezes at the first update, except what a grain falling at 1 m/s
+    # over the centre grain can reach before the next update (0.2 ms: within 2 R + 2 r_max +
+    # 0.2 mm = 2.2 mm of it; the centre grain lies 2.1 mm below it, its neighbours 2.34 mm
+    # away). That grain, above the height, stays active, and keeps the speed rule once below
+    # it: it lands, bounces and freezes only at rest.
+    freeze = {"enabled": True, "speed_mps": 0.005, "interval_s": 2e-4, "settled_below_z_m": 2 * R}
+    grains = [((x, y, R - 1e-8), (0.05, 0.0, 0.0)) for (x, y, _), _ in layer()]
+    grains.append(((2.1 * R, 2.1 * R, R + 0.0021), (0.0, 0.0, -1.0)))
+    sim = Simulation.from_dict(block(grains, freeze))
+    sim.step(1)
+    assert sim.frozen[[0, 1, 2, 3, 5, 6, 7, 8]].all() and not sim.frozen[[4, 9]].any()
+    assert np.array_equal(sim.state.velocity_mps[0], np.zeros(3))
+    bounced = False
+    for _ in range(60):
+        sim.step(100)
+        bounced |= bool(sim.state.velocity_mps[9, 2] > 0.05)
+        if sim.state.position_m[9, 2] < 2 * R:
+            assert sim.active[9] or np.linalg.norm(sim.state.velocity_mps[9]) == 0.0
+    assert bounced
 
 
 def test_freezing_is_inert_before_its_start_and_checkpoints_carry_the_frozen_set():
