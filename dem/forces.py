@@ -171,8 +171,8 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                     tz += mz - arm_i * cz
                     contacts += 1
                     r_min = min(ri, rj)
-                    if delta > worst * r_min:  # divide only when the ratio is a new maximum
-                        worst = delta / r_min
+                    ratio = delta / r_min  # selects, not branches: the test is a coin toss
+                    worst = ratio if delta > worst * r_min else worst
                     # reaction on j: -F at the arm a_j along n, and -M_roll; into row j if j is in
                     # this block (it is later in it), else stored for the gather pass
                     if p < split_i:
@@ -183,8 +183,8 @@ def pair_forces(position_m, velocity_mps, angular_velocity_radps, radius_m, mass
                         torque_Nm[j, 1] -= my + arm_j * cy
                         torque_Nm[j, 2] -= mz + arm_j * cz
                         contact_count[j] += 1
-                        if delta > overlap_ratio[j] * r_min:
-                            overlap_ratio[j] = delta / r_min
+                        worst_j = overlap_ratio[j]
+                        overlap_ratio[j] = ratio if delta > worst_j * r_min else worst_j
                     else:
                         slot = np.uint64(cross_slot[p])
                         reaction[slot, 0] = -cfx
