@@ -3,11 +3,13 @@ shell crossings and guide shares, and the ci-size trends
 (accounting, grid cup vs plain cup at 1 % g, the plain cup at 1 g, Earth vs Enceladus).
 
 The trend tests run the three ``CI_STUDIES`` (seed 0, two at a time; about 4.5 CPU-minutes, the
-1 g run 2.5 of them), the same runs ``twin regress`` makes.
+1 g run 2.5 of them), the same runs ``twin regress`` makes; the 1 g and the 1 % g plain-cup runs
+then run on as their steady cases (``CI_STEADY``, resting grains frozen) for Earth vs Enceladus.
 """
 
 import math
 from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 
 import numpy as np
 import pytest
@@ -20,15 +22,17 @@ from twin import regress
 
 @pytest.fixture(scope="module")
 def ci_runs():
+    # the 1 g and the 1 % g plain-cup runs then run on as their steady cases (under "then")
     names = list(cs.CI_STUDIES)
     with ProcessPoolExecutor(max_workers=2) as pool:
-        return dict(zip(names, pool.map(cs.run_ci_study, names)))
+        return dict(zip(names, pool.map(partial(cs.run_ci_study, steady=True), names)))
 
 
 def test_generated_scenarios_are_up_to_date(tmp_path):
     # The library files are the generator's output (python -m twin.collection_studies).
     written = cs.write_scenarios(tmp_path)
-    assert len(written) == 13 * 3  # 2 collection + 5 retention + 2 free flow + 4 speed, 3 sizes
+    # 2 collection + 5 retention + 2 free flow + 4 speed, 3 sizes; the 2 steady ci collections
+    assert len(written) == 13 * 3 + 2
     for path in written:
         committed = cs.SCENARIO_DIR / path.name
         assert committed.is_file(), f"{path.name} missing: run python -m twin.collection_studies"
@@ -116,7 +120,9 @@ def test_ray_hits_distance_to_a_triangle():
 def test_every_particle_accounted(ci_runs):
     # collected + in flight + lost + in bed = total, each grain in exactly one class, and the
     # total is the run's particle count; the lost include every grain that left the domain.
-    for name, r in ci_runs.items():
+    # The steady continuations too (their frozen grains keep their status).
+    runs = {**ci_runs, **{f"{k} then": r["then"] for k, r in ci_runs.items() if "then" in r}}
+    for name, r in runs.items():
         acc = r["accounting"]
         assert acc["collected"] + acc["in_flight"] + acc["lost"] + acc["in_bed"] == acc["total"]
         assert acc["classified_once"] == acc["total"] == r["n_particles"], name
@@ -200,25 +206,44 @@ def test_at_earth_gravity_the_plain_cup_keeps_few_of_the_grains_that_enter(ci_ru
     assert run["held_pct"] < ci_runs["dual_rasp_retention_none"]["held_pct"]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the dissertation's trend (figures 4.42, 4.46) is not resolved: with the collection counted "
-    "as the grains the cup keeps (cannot_leave, one rule at both gravities), the ci ends (bed in "
-    "its tray, seeds 0-2) retain 1 / 0 / 1 grain at 1 g of 604 / 526 / 615 thrown and none at "
-    "1 % g of 1436 / 1419 / 1422: one grain, where the test asks for more; run on until the cup "
-    "is steady (bed in its tray), the 1 g cup keeps 4.14 / 2.66 / 3.25 % of the thrown grains "
-    "and the 1 % g cup 2.01 / 1.89 / 2.17 % (pooled 3.38 % > 2.02 %): the trend holds at steady "
-    "state, which the ci runs (0.30 s / 0.55 s) do not reach: docs/dual_rasp_studies.md. "
-    "strict: a pass means the docs must be updated"))
+def test_the_steady_cases_are_the_ci_cases_run_on_with_resting_grains_frozen():
+    # Each steady case is its ci case (every dem and twin key) with a later end and dem.freeze
+    # from the ci end at the bed's settle speed, so continuing a ci run (the fixture) is running
+    # the steady file from the start.
+    for name, file in cs.CI_STEADY.items():
+        ci, steady = cs.scenario(cs.CI_STUDIES[name]), cs.scenario(file)
+        freeze = steady["dem"].pop("freeze")
+        assert steady["dem"] == ci["dem"], name
+        assert freeze["enabled"] and freeze["start_s"] == ci["twin"]["duration_s"], name
+        assert freeze["speed_mps"] == ci["dem"]["particles"]["bed"]["settle_speed_mps"], name
+        assert steady["twin"].pop("duration_s") > ci["twin"].pop("duration_s"), name
+        assert steady["twin"] == ci["twin"], name
+
+
 def test_earth_collection_exceeds_enceladus_collection_without_retention_features(ci_runs):
-    # §4.3.2: at 1 g the grains settle in the cup; at 1 % g they bounce out of the plain cup.
-    # The trend counts only if it is resolved: Earth above Enceladus by more than one grain of
-    # the Earth run (a collection of a few grains moves in steps of one grain). Counted in
-    # grains, from the accounting: the rounded collection_pct (4 decimals) made one grain of 604
-    # (0.1656 %) exceed one grain (0.16556 %).
-    earth, enceladus = (ci_runs[name]["accounting"] for name in (
+    # §4.3.2 (figures 4.42, 4.46): at 1 g the grains settle in the cup, at 1 % g they bounce
+    # out of the plain cup. At the ci ends the cups are not steady (1 g retains 1 / 0 / 1 grain,
+    # 1 % g none; bed seeds 0-2), so the ci runs run on as their steady cases, the resting
+    # grains frozen from the ci end (dem.freeze), to 0.8 s and 5.0 s (fixture, seed 0).
+    earth, enceladus = (ci_runs[name]["then"] for name in (
         "dual_rasp_collection_1g", "dual_rasp_retention_none"))
-    enceladus_share = enceladus["collected"] / max(enceladus["mobilised"], 1)
-    assert earth["collected"] - enceladus_share * earth["mobilised"] > 1.0
+    # steady: no grain entered or left either cup in the last 0.1 s (1 g) / 0.5 s (1 % g)
+    # (unfrozen runs, seeds 0-2: the count is final from 0.38-0.42 s and 3.3-4.3 s)
+    for run, last_s in ((earth, 0.1), (enceladus, 0.5)):
+        end_s = run["cup_history"][-1][0]
+        counts = {inside for t, inside, _, _ in run["cup_history"] if t >= end_s - last_s}
+        assert counts == {run["accounting"]["in_cup"]}
+    # Earth's figure is a lower bound, the grains retained by cannot_leave; Enceladus's an
+    # upper bound: every grain in its cup, retained or still rolling (at 1 % g the rule
+    # retains them only seconds later: 27 / 20 / 28 of the 31 / 27 / 31 in the cup at 5 s,
+    # 29 / 27 / 31 at 8 s, unfrozen, seeds 0-2; no grain entered after 2 s). Counted in
+    # grains of the Earth run: Earth above Enceladus by more than one grain (the ci resolution).
+    # Measured unfrozen (1 g to 0.8 s, 1 % g at 5 s): 25 retained of 604 thrown against 31 of
+    # 1446 in the cup, a gap of 12.0 grains (seed 0), 14 / 526 against 27 / 1429: 4.1 (seed 1),
+    # 20 / 616 against 31 / 1431: 6.7 (seed 2); the steady cases, seed 0: 25 / 605 against
+    # 29 / 1449, 12.9 grains (docs/dual_rasp_studies.md).
+    e, n = earth["accounting"], enceladus["accounting"]
+    assert e["collected"] - n["in_cup"] / n["mobilised"] * e["mobilised"] > 1.0
 
 
 def test_collection_figures_pass_regress_on_the_committed_baseline(ci_runs):

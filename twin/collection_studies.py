@@ -334,8 +334,60 @@ GENERATED = {file_name(study, size, **case): (study, size, case)
 """Library files written by :func:`write_scenarios` -> (study, size, case)."""
 
 
+STEADY_END_S = {"1g": 0.8, "0p01g": 5.0}
+"""End (s) of the ci collection cases run on until the cup is steady (bed in its tray, seeds
+0-2, unfrozen runs to 0.8 s and 8 s: the count in the cup is final from 0.38-0.42 s at 1 g and
+3.3-4.3 s at 1 % g, the retained set from 0.63-0.75 s and 5.9-7.7 s: at 1 % g the grains in
+the cup roll for seconds before the rule retains them, so the 1 % g case ends once its count is
+final and its contents bound what the cup keeps from above; docs/dual_rasp_studies.md)."""
+
+STEADY_FREEZE = {"tool_distance_m": 0.002, "interval_s": 0.001,
+                 "awake_meshes": ["cutter_left", "cutter_right", "guide", "cup"]}
+"""The ``dem.freeze`` settings of the steady cases besides their start (the ci end), speed (the
+bed's settle speed) and settled height (the tray's top): no grain freezes within 2 mm of a
+tool's box (the coupled meshes, still or not: frozen grains touch no mesh, so a tool resting on
+the bed would not feel it), the frozen set is updated every 1 ms (5 MuJoCo steps). Measured
+against unfrozen runs: docs/dual_rasp_studies.md."""
+
+
+def steady_file_name(gravity: str) -> str:
+    """Library file of the steady ci collection case at `gravity`."""
+    rpm = {"1g": 10000, "0p01g": 2000}[gravity]
+    return file_name("collection", "ci", gravity=gravity, rpm=rpm).replace("_ci.", "_ci_steady.")
+
+
+def steady_scenario(gravity: str) -> dict:
+    """The ci collection case at `gravity` run on to :data:`STEADY_END_S`, its resting grains
+    frozen from the ci end (``dem.freeze``): identical to the ci case up to its end (the
+    freezing is inert before ``start_s``), so it continues a ci run (:func:`run_case`)."""
+    rpm = {"1g": 10000, "0p01g": 2000}[gravity]
+    raw = scenario(file_name("collection", "ci", gravity=gravity, rpm=rpm))
+    ci_end_s = raw["twin"]["duration_s"]
+    raw["name"] = Path(steady_file_name(gravity)).stem
+    raw["description"] += (f" Run on from the ci end ({ci_end_s} s) to {STEADY_END_S[gravity]} s, "
+                           "until the cup is steady, with the grains at rest frozen from the ci "
+                           "end (dem.freeze: below the bed's settle speed, or below the tray's "
+                           "top since the ci end; none near a tool).")
+    bed = raw["dem"]["particles"]["bed"]
+    # below the tray's top (the bed's nominal top) the bed's own settling does not reach the
+    # cup: at 1 % g the bed left by the cut flows on at ~sqrt(g d) for seconds (seed 0, speed
+    # rule alone: 1644 of its grains active, 578 without contact, 71 below the settle speed at
+    # 1.05 s, none frozen)
+    raw["dem"]["freeze"] = {"enabled": True, "start_s": ci_end_s,
+                            "speed_mps": bed["settle_speed_mps"], **STEADY_FREEZE,
+                            "settled_below_z_m": round(bed["origin_m"][2] + bed["height_m"], 6)}
+    raw["twin"]["duration_s"] = STEADY_END_S[gravity]
+    return raw
+
+
+STEADY = {steady_file_name(g): g for g in STEADY_END_S}
+"""Library files of the steady ci collection cases -> gravity."""
+
+
 def scenario(file: str) -> dict:
     """The generated scenario mapping of library file `file`."""
+    if file in STEADY:
+        return steady_scenario(STEADY[file])
     study, size, case = GENERATED[file]
     return _case(study, size, **case)
 
@@ -357,14 +409,14 @@ class GrainTracker:
         self.inside = np.zeros(state.n, bool)
         self.retained = np.zeros(state.n, bool)
         self.history: list[tuple[float, int, int, int]] = []  # (t, inside, entered, retained)
-        self._steps = 0
+        self.steps = 0  # MuJoCo steps so far
         self._step = run.coupler.step
         run.coupler.step = self.step
 
     def step(self) -> None:
         self._step()
-        self._steps += 1
-        if self._steps % TRACK_EVERY == 0:
+        self.steps += 1
+        if self.steps % TRACK_EVERY == 0:
             self.update()
 
     def update(self) -> None:
@@ -410,9 +462,17 @@ def accounting(run, tracker: GrainTracker, box_m: np.ndarray) -> dict[str, int]:
             "classified_once": int((classes.sum(axis=0) == 1).sum())}
 
 
-def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None) -> dict:
+def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None,
+             then: dict | None = None) -> dict:
     """Run a generated scenario mapping with the bed seeded by `seed`; the runner's results plus
-    the study figures (collection, retention, accounting; free flow: flow metrics)."""
+    the study figures (collection, retention, accounting; free flow: flow metrics).
+
+    `then`: a scenario that continues this one (:func:`steady_scenario`: the same case with a
+    later end), run on from this run's end state (``TwinRun.run``'s checkpoint protocol, in
+    memory; the tracker carries its entered grains and history over); its results and figures
+    are under ``"then"``. Where `then` equals this scenario up to this end (the steady cases:
+    their freezing is inert before it), this is a fresh run of `then` (``TwinRun.run`` resumes
+    bit for bit); not compared with one on a full case."""
     from twin.twin_config import TwinConfig
     from twin.twin_run import TwinRun
 
@@ -420,15 +480,33 @@ def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None) -> dic
     config = load(TwinConfig, raw["twin"], "twin")
     run = TwinRun(config, raw["dem"], seed=seed)
     tracker = (GrainTracker if "cup" in run.coupler.mesh_names else FlowSampler)(run)
-    results = run.run(out_dir)
+    at_end = _EndState() if then is not None else None
+    results = run.run(out_dir, checkpointer=at_end)
+    tracked = len(tracker.history)  # the checks made while running (a continuation's too)
     tracker.update()
     if tracker.cavity is None:
         return {**results, **free_flow_figures(run, tracker)}
+    results = {**results, **cup_figures(run, tracker, raw)}
+    if then is not None:
+        then = with_bed_seed(then, seed)
+        later = TwinRun(load(TwinConfig, then["twin"], "twin"), then["dem"], seed=seed)
+        carried = GrainTracker(later)
+        carried.entered[:] = tracker.entered
+        carried.history = tracker.history[:tracked]
+        carried.steps = tracker.steps
+        continued = later.run(None, checkpointer=at_end.saved())
+        carried.update()
+        results["then"] = {**continued, **cup_figures(later, carried, then)}
+    return results
+
+
+def cup_figures(run, tracker: GrainTracker, raw: dict) -> dict:
+    """The collection figures of a run with a cup at its end (:func:`run_case`)."""
     counts = accounting(run, tracker, BedConfig(**raw["dem"]["particles"]["bed"]).box_m)
     entered = int(tracker.entered.sum())
     kept = int((tracker.entered & tracker.retained).sum())
     held = int((tracker.entered & tracker.inside).sum())
-    figures = {
+    return {
         "accounting": counts,
         "entered_particles": entered,
         "collection_pct": round(100.0 * counts["collected"] / max(counts["mobilised"], 1), 4),
@@ -437,7 +515,27 @@ def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None) -> dic
         "held_pct": round(100.0 * held / max(entered, 1), 4),
         "cup_history": tracker.history,
     }
-    return {**results, **figures}
+
+
+class _EndState:
+    """A ``TwinRun.run`` checkpointer that keeps the run's state at its end, in memory: it saves
+    nothing while the run goes, then :meth:`saved` makes the checkpoint of the last step and
+    returns a checkpointer that resumes a run from it."""
+
+    def __init__(self, saved=None):
+        self._saved = saved
+        self._make = None
+
+    def load(self):
+        return self._saved
+
+    def poll(self, time_s: float, step: int, make) -> None:
+        self._make, self._meta = make, {"time_s": time_s, "step": step}
+
+    def saved(self) -> "_EndState":
+        from twin.checkpoint import Saved
+
+        return _EndState(Saved(self._make()[0], dict(self._meta)))
 
 
 # ---------------------------------------------------------------------------- free flow
@@ -642,14 +740,22 @@ CI_STUDIES = {
 cores together; retention_none is also the 1 % g collection case)."""
 
 
+CI_STEADY = {"dual_rasp_collection_1g": steady_file_name("1g"),
+             "dual_rasp_retention_none": steady_file_name("0p01g")}
+"""ci studies -> the steady case that continues each (:func:`steady_scenario`)."""
+
+
 def run_ci_study(name: str, seed: int = 0, overrides: list[str] = (),
-                 out_dir: str | Path | None = None) -> dict:
+                 out_dir: str | Path | None = None, steady: bool = False) -> dict:
     """Run ci study `name` from its library file with the bed seeded by `seed` and
-    ``--set``-style `overrides`."""
+    ``--set``-style `overrides`; with `steady`, a study of :data:`CI_STEADY` then runs on as
+    its steady case (results under ``"then"``, :func:`run_case`)."""
     from twin.scenario import load_raw
 
     raw = load_raw(SCENARIO_DIR / CI_STUDIES[name], list(overrides))
-    return run_case(raw, seed, out_dir)
+    then = (load_raw(SCENARIO_DIR / CI_STEADY[name], list(overrides))
+            if steady and name in CI_STEADY else None)
+    return run_case(raw, seed, out_dir, then)
 
 
 def regression_figures(results: dict) -> dict[str, float]:
@@ -824,7 +930,7 @@ def write_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
     import yaml
 
     written = []
-    for file in GENERATED:
+    for file in (*GENERATED, *STEADY):
         path = Path(directory) / file
         path.write_text("# Generated by twin/collection_studies.py (python -m "
                         "twin.collection_studies); edit the template there.\n"
