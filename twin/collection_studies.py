@@ -350,18 +350,22 @@ the bed would not feel it), the frozen set is updated every 1 ms (5 MuJoCo steps
 against unfrozen runs: docs/dual_rasp_studies.md."""
 
 
+def _ci_collection_file(gravity: str) -> str:
+    """Library file of the ci collection case at `gravity` (its speed from :data:`CASES`)."""
+    case = next(c for c in CASES["collection"] if c["gravity"] == gravity)
+    return file_name("collection", "ci", **case)
+
+
 def steady_file_name(gravity: str) -> str:
     """Library file of the steady ci collection case at `gravity`."""
-    rpm = {"1g": 10000, "0p01g": 2000}[gravity]
-    return file_name("collection", "ci", gravity=gravity, rpm=rpm).replace("_ci.", "_ci_steady.")
+    return _ci_collection_file(gravity).replace("_ci.", "_ci_steady.")
 
 
 def steady_scenario(gravity: str) -> dict:
     """The ci collection case at `gravity` run on to :data:`STEADY_END_S`, its resting grains
     frozen from the ci end (``dem.freeze``): identical to the ci case up to its end (the
     freezing is inert before ``start_s``), so it continues a ci run (:func:`run_case`)."""
-    rpm = {"1g": 10000, "0p01g": 2000}[gravity]
-    raw = scenario(file_name("collection", "ci", gravity=gravity, rpm=rpm))
+    raw = scenario(_ci_collection_file(gravity))
     ci_end_s = raw["twin"]["duration_s"]
     raw["name"] = Path(steady_file_name(gravity)).stem
     raw["description"] += (f" Run on from the ci end ({ci_end_s} s) to {STEADY_END_S[gravity]} s, "
