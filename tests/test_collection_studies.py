@@ -31,8 +31,9 @@ def ci_runs():
 def test_generated_scenarios_are_up_to_date(tmp_path):
     # The library files are the generator's output (python -m twin.collection_studies).
     written = cs.write_scenarios(tmp_path)
-    # 2 collection + 5 retention + 2 free flow + 4 speed, 3 sizes; the 2 steady ci collections
-    assert len(written) == 13 * 3 + 2
+    # 2 collection + 5 retention + 2 free flow + 4 speed, 3 sizes; the steady cases: 2 ci
+    # collections, 5 ci retention cups, the study plain and grid cups
+    assert len(written) == 13 * 3 + 2 + 5 + 2
     for path in written:
         committed = cs.SCENARIO_DIR / path.name
         assert committed.is_file(), f"{path.name} missing: run python -m twin.collection_studies"
@@ -206,18 +207,22 @@ def test_at_earth_gravity_the_plain_cup_keeps_few_of_the_grains_that_enter(ci_ru
     assert run["held_pct"] < ci_runs["dual_rasp_retention_none"]["held_pct"]
 
 
-def test_the_steady_cases_are_the_ci_cases_run_on_with_resting_grains_frozen():
-    # Each steady case is its ci case (every dem and twin key) with a later end and dem.freeze
-    # from the ci end at the bed's settle speed, so continuing a ci run (the fixture) is running
-    # the steady file from the start.
+def test_the_steady_cases_are_their_cases_run_on_with_resting_grains_frozen():
+    # Each steady case is the library case it continues (every dem and twin key) with a later
+    # end and dem.freeze from that case's end at the bed's settle speed, so continuing a run of
+    # the case (the fixture: the ci plain cups) is running the steady file from the start.
+    # the fixture's steady cases continue its ci studies (retention_none: the 1 % g collection)
     for name, file in cs.CI_STEADY.items():
-        ci, steady = cs.scenario(cs.CI_STUDIES[name]), cs.scenario(file)
+        ci, base = cs.scenario(cs.CI_STUDIES[name]), cs.scenario(cs.STEADY[file])
+        assert (ci["dem"], ci["twin"]) == (base["dem"], base["twin"]), name
+    for file, base_file in cs.STEADY.items():
+        base, steady = cs.scenario(base_file), cs.scenario(file)
         freeze = steady["dem"].pop("freeze")
-        assert steady["dem"] == ci["dem"], name
-        assert freeze["enabled"] and freeze["start_s"] == ci["twin"]["duration_s"], name
-        assert freeze["speed_mps"] == ci["dem"]["particles"]["bed"]["settle_speed_mps"], name
-        assert steady["twin"].pop("duration_s") > ci["twin"].pop("duration_s"), name
-        assert steady["twin"] == ci["twin"], name
+        assert steady["dem"] == base["dem"], file
+        assert freeze["enabled"] and freeze["start_s"] == base["twin"]["duration_s"], file
+        assert freeze["speed_mps"] == base["dem"]["particles"]["bed"]["settle_speed_mps"], file
+        assert steady["twin"].pop("duration_s") > base["twin"].pop("duration_s"), file
+        assert steady["twin"] == base["twin"], file
 
 
 def test_earth_collection_exceeds_enceladus_collection_without_retention_features(ci_runs):

@@ -293,11 +293,16 @@ def collection_scenario(size: str, gravity: str, speed_rpm: int, retention: str 
             "dem": dem, "twin": twin}
 
 
+def _gravity(study: str, case: dict) -> str:
+    """Gravity label of a case of `study` (speed: 1 g, table 4.36; retention: Enceladus)."""
+    return case.get("gravity", "1g" if study == "speed" else "0p01g")
+
+
 def _case(study: str, size: str, **case) -> dict:
     """One library scenario of `study` with its name, description and reference."""
     s = SIZES[size]
     name = Path(file_name(study, size, **case)).stem
-    gravity = case.get("gravity", "1g" if study == "speed" else "0p01g")
+    gravity = _gravity(study, case)
     rpm = case.get("rpm", 2000)
     what = {
         "collection": ("Dual-Rasp collection with the ellipsoidal guide and the plain cup",
@@ -334,58 +339,67 @@ GENERATED = {file_name(study, size, **case): (study, size, case)
 """Library files written by :func:`write_scenarios` -> (study, size, case)."""
 
 
-STEADY_END_S = {"1g": 0.8, "0p01g": 5.0}
-"""End (s) of the ci collection cases run on until the cup is steady (bed in its tray, seeds
-0-2, unfrozen runs to 0.8 s and 8 s: the count in the cup is final from 0.38-0.42 s at 1 g and
-3.3-4.3 s at 1 % g, the retained set from 0.63-0.75 s and 5.9-7.7 s: at 1 % g the grains in
-the cup roll for seconds before the rule retains them, so the 1 % g case ends once its count is
-final and its contents bound what the cup keeps from above; docs/dual_rasp_studies.md)."""
+STEADY_END_S = {("ci", "1g"): 0.8, ("ci", "0p01g"): 5.0, ("study", "0p01g"): 6.0}
+"""(size, gravity) -> end (s) of the cases run on until the cup is steady. ci (bed in its tray,
+seeds 0-2, unfrozen runs to 0.8 s and 8 s): the count in the cup is final from 0.38-0.42 s at
+1 g and 3.3-4.3 s at 1 % g, the retained set from 0.63-0.75 s and 5.9-7.7 s: at 1 % g the grains
+in the cup roll for seconds before the rule retains them, so the 1 % g case ends once its count
+is final and its contents bound what the cup keeps from above; docs/dual_rasp_studies.md.
+Study, 1 % g: the cutters stop at 1.0 s instead of 0.25 s at the same speed and gravity (the
+same flight times), so the ci count's 3.1-4.1 s after the stop become 4.1-5.1 s, and 6.0 s
+leaves the 0.5 s without an entry or exit the steadiness check asks for, plus 0.4 s."""
+
+STEADY_CASES = ([("collection", "ci", case) for case in CASES["collection"]]
+                + [("retention", "ci", {"retention": r}) for r in RETENTIONS]
+                + [("retention", "study", {"retention": r}) for r in ("none", "grid")])
+"""(study, size, case) run on as steady cases: the ci collections (Earth vs Enceladus), the five
+ci retention cups (the retention gains, defined only at a steady cup) and the study-size plain
+and grid cups (their convergence)."""
 
 STEADY_FREEZE = {"tool_distance_m": 0.002, "interval_s": 0.001,
                  "awake_meshes": ["cutter_left", "cutter_right", "guide", "cup"]}
-"""The ``dem.freeze`` settings of the steady cases besides their start (the ci end), speed (the
-bed's settle speed) and settled height (the tray's top): no grain freezes within 2 mm of a
-tool's box (the coupled meshes, still or not: frozen grains touch no mesh, so a tool resting on
-the bed would not feel it), the frozen set is updated every 1 ms (5 MuJoCo steps). Measured
-against unfrozen runs: docs/dual_rasp_studies.md."""
+"""The ``dem.freeze`` settings of the steady cases besides their start (the end of the case
+they continue), speed (the bed's settle speed) and settled height (the tray's top): no grain
+freezes within 2 mm of a tool's box (the coupled meshes, still or not: frozen grains touch no
+mesh, so a tool resting on the bed would not feel it), the frozen set is updated every 1 ms
+(5 MuJoCo steps). Measured against unfrozen runs: docs/dual_rasp_studies.md."""
 
 
-def _ci_collection_file(gravity: str) -> str:
-    """Library file of the ci collection case at `gravity` (its speed from :data:`CASES`)."""
-    case = next(c for c in CASES["collection"] if c["gravity"] == gravity)
-    return file_name("collection", "ci", **case)
+def steady_file_name(file: str) -> str:
+    """Library file of the steady case that continues library file `file`."""
+    size = GENERATED[file][1]
+    return file.replace(f"_{size}.", f"_{size}_steady.")
 
 
-def steady_file_name(gravity: str) -> str:
-    """Library file of the steady ci collection case at `gravity`."""
-    return _ci_collection_file(gravity).replace("_ci.", "_ci_steady.")
-
-
-def steady_scenario(gravity: str) -> dict:
-    """The ci collection case at `gravity` run on to :data:`STEADY_END_S`, its resting grains
-    frozen from the ci end (``dem.freeze``): identical to the ci case up to its end (the
-    freezing is inert before ``start_s``), so it continues a ci run (:func:`run_case`)."""
-    raw = scenario(_ci_collection_file(gravity))
-    ci_end_s = raw["twin"]["duration_s"]
-    raw["name"] = Path(steady_file_name(gravity)).stem
-    raw["description"] += (f" Run on from the ci end ({ci_end_s} s) to {STEADY_END_S[gravity]} s, "
-                           "until the cup is steady, with the grains at rest frozen from the ci "
-                           "end (dem.freeze: below the bed's settle speed, or below the tray's "
-                           "top since the ci end; none near a tool).")
+def steady_scenario(file: str) -> dict:
+    """Library case `file` run on to :data:`STEADY_END_S`, its resting grains frozen from its
+    end (``dem.freeze``): identical to `file` up to its end (the freezing is inert before
+    ``start_s``), so it continues a run of `file` (:func:`run_case`) and its cup history gives
+    `file`'s figures at that end too."""
+    study, size, case = GENERATED[file]
+    end_s = STEADY_END_S[size, _gravity(study, case)]
+    raw = scenario(file)
+    start_s = raw["twin"]["duration_s"]
+    raw["name"] = Path(steady_file_name(file)).stem
+    raw["description"] += (f" Run on from the {size} end ({start_s} s) to {end_s} s, until the "
+                           f"cup is steady, with the grains at rest frozen from the {size} end "
+                           "(dem.freeze: below the bed's settle speed, or below the tray's top "
+                           f"since the {size} end; none near a tool).")
     bed = raw["dem"]["particles"]["bed"]
     # below the tray's top (the bed's nominal top) the bed's own settling does not reach the
-    # cup: at 1 % g the bed left by the cut flows on at ~sqrt(g d) for seconds (seed 0, speed
-    # rule alone: 1644 of its grains active, 578 without contact, 71 below the settle speed at
-    # 1.05 s, none frozen)
-    raw["dem"]["freeze"] = {"enabled": True, "start_s": ci_end_s,
+    # cup: at 1 % g the bed left by the cut flows on at ~sqrt(g d) for seconds (ci, seed 0,
+    # speed rule alone: 1644 of its grains active, 578 without contact, 71 below the settle
+    # speed at 1.05 s, none frozen)
+    raw["dem"]["freeze"] = {"enabled": True, "start_s": start_s,
                             "speed_mps": bed["settle_speed_mps"], **STEADY_FREEZE,
                             "settled_below_z_m": round(bed["origin_m"][2] + bed["height_m"], 6)}
-    raw["twin"]["duration_s"] = STEADY_END_S[gravity]
+    raw["twin"]["duration_s"] = end_s
     return raw
 
 
-STEADY = {steady_file_name(g): g for g in STEADY_END_S}
-"""Library files of the steady ci collection cases -> gravity."""
+STEADY = {steady_file_name(file_name(study, size, **case)): file_name(study, size, **case)
+          for study, size, case in STEADY_CASES}
+"""Library files of the steady cases -> the library file each continues."""
 
 
 def scenario(file: str) -> dict:
@@ -744,8 +758,9 @@ CI_STUDIES = {
 cores together; retention_none is also the 1 % g collection case)."""
 
 
-CI_STEADY = {"dual_rasp_collection_1g": steady_file_name("1g"),
-             "dual_rasp_retention_none": steady_file_name("0p01g")}
+CI_STEADY = {"dual_rasp_collection_1g": steady_file_name(CI_STUDIES["dual_rasp_collection_1g"]),
+             "dual_rasp_retention_none": steady_file_name(
+                 file_name("collection", "ci", gravity="0p01g", rpm=2000))}
 """ci studies -> the steady case that continues each (:func:`steady_scenario`)."""
 
 
