@@ -809,20 +809,25 @@ def pooled(runs: list[dict]) -> dict:
             "per_seed_retained_pct": [r["retained_pct"] for r in runs]}
 
 
-def report(size: str, out_dir: Path, seeds: int = 1, studies=tuple(CASES)) -> dict:
+def report(size: str, out_dir: Path, seeds: int = 1, studies=tuple(CASES),
+           steady: bool = False) -> dict:
     """Run every case of `studies` at `size` with `seeds` bed seeds; write ``results.json``,
-    ``report.md`` and PNG plots into `out_dir`; return the results."""
+    ``report.md`` and PNG plots into `out_dir`; return the results. With `steady`, a case that
+    has a steady case (:data:`STEADY`) runs as that one instead (the retention gains at a
+    steady cup: ``report ci OUT 3 retention --steady``, docs/dual_rasp_studies.md)."""
     import json
     import time
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    results: dict = {"size": size, "seeds": seeds}
+    results: dict = {"size": size, "seeds": seeds, "steady": steady}
     done: dict[str, list[dict]] = {}  # identical physics (collection 1 % g = retention none)
     for study in studies:
         results[study] = {}
         for label, file in study_cases(study, size).items():
             started = time.perf_counter()
+            if steady and steady_file_name(file) in STEADY:
+                file = steady_file_name(file)
             raw = scenario(file)
             key = json.dumps([raw["dem"], raw["twin"]], sort_keys=True)
             if key not in done:
@@ -852,7 +857,9 @@ def report(size: str, out_dir: Path, seeds: int = 1, studies=tuple(CASES)) -> di
 def markdown(results: dict) -> str:
     """A short report: one table per study, measured against the dissertation."""
     lines = [f"# Dual-Rasp collection studies, {results['size']} size, "
-             f"{results['seeds']} seed(s)", ""]
+             f"{results['seeds']} seed(s)"
+             + (", run on to a steady cup where a steady case exists" if results.get("steady")
+                else ""), ""]
     if "collection" in results:
         lines += ["## Collection (guide + plain cup)", "",
                   "| case | mobilised | entered | in the cup | collected (retained) | "
@@ -864,12 +871,13 @@ def markdown(results: dict) -> str:
         lines += [""]
     if "retention" in results:
         lines += ["## Retention at 0.113 m/s², 2000 RPM", "",
-                  "| cup | entered | retained % | held % | gain vs none % (retained / held) | "
-                  "dissertation gain % |", "|---|---|---|---|---|---|"]
+                  "| cup | entered | retained % | retained % per seed | held % | gain vs none % "
+                  "(retained / held) | dissertation gain % |", "|---|---|---|---|---|---|---|"]
         for k, r in results["retention"].items():
             lo, hi = RETENTION_GAIN_PCT.get(k, (0.0, 0.0))
             ref = "-" if k == "none" else (f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g}")
-            lines.append(f"| {k} | {r['entered_particles']} | {r['retained_pct']} | "
+            per_seed = " / ".join(f"{x:.1f}" for x in r["per_seed_retained_pct"])
+            lines.append(f"| {k} | {r['entered_particles']} | {r['retained_pct']} | {per_seed} | "
                          f"{r['held_pct']} | {r['gain_pct']} / {r['held_gain_pct']} | {ref} |")
         lines += [""]
     if "free_flow" in results:
@@ -958,12 +966,14 @@ def write_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
     return written
 
 
-if __name__ == "__main__":  # python -m twin.collection_studies [report SIZE OUT [SEEDS [STUDY..]]]
+# python -m twin.collection_studies [report SIZE OUT [SEEDS [STUDY..]] [--steady]]
+if __name__ == "__main__":
     import sys
 
     if sys.argv[1:2] == ["report"]:
-        report(sys.argv[2], Path(sys.argv[3]), int(sys.argv[4]) if len(sys.argv) > 4 else 1,
-               tuple(sys.argv[5:]) or tuple(CASES))
+        words = [a for a in sys.argv[2:] if a != "--steady"]
+        report(words[0], Path(words[1]), int(words[2]) if len(words) > 2 else 1,
+               tuple(words[3:]) or tuple(CASES), "--steady" in sys.argv)
     else:
         for written_path in write_scenarios():
             print(written_path)
