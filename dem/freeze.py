@@ -43,7 +43,7 @@ import math
 import numpy as np
 from numba import njit
 
-from dem.errors import InputError
+from dem.neighbours import _bin_particles, _bucket, _cell_key
 from dem.schema import block, spec
 
 
@@ -110,10 +110,6 @@ class Freezer:
         position, _, rotation, linear, angular = mesh_set.motion
         point_speed = (np.linalg.norm(linear, axis=1)
                        + np.linalg.norm(angular, axis=1) * self._extent_m)
-        unknown = sorted(set(c.awake_meshes) - set(mesh_set.names))
-        if unknown:
-            raise InputError("dem.freeze.awake_meshes", f"no mesh {unknown[0]!r}; meshes: "
-                             f"{', '.join(mesh_set.names)}")
         moving = (point_speed >= c.speed_mps) | np.isin(mesh_set.names, c.awake_meshes)
         settled_z = -math.inf if c.settled_below_z_m is None else c.settled_below_z_m
         if self.rose is None:
@@ -156,18 +152,14 @@ def _near_tool(i, position_m, tool_m, mesh_origin, mesh_rotation, mesh_box, mesh
 
 
 @njit(cache=True)
-def _cell_key(ix, iy, iz, mask):
-    return ((ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791)) & mask
-
-
-@njit(cache=True)
 def update_frozen(position_m, velocity_mps, angular_velocity_radps, radius_m, contact_count,
                   active, frozen, gravity_mps2, speed_mps, tool_m, horizon_s, rose,
                   mesh_origin, mesh_rotation, mesh_box, mesh_travel):
     """One update of the frozen set (module docstring), in place on `active` and `frozen`.
 
-    The frozen-or-resting candidates are hashed in cells of 2 r_max; each waker visits the cells
-    within its reach. Serial: the sets are small and the result must not depend on threads.
+    The frozen-or-resting candidates are binned in the hashed cells of ``dem.neighbours`` (edge
+    2 r_max); each waker visits the cells within its reach. Serial: the sets are small and the
+    result must not depend on threads.
 
     Args:
         position_m, velocity_mps, angular_velocity_radps: [n, 3]; radius_m: [n];
@@ -208,28 +200,10 @@ def update_frozen(position_m, velocity_mps, angular_velocity_radps, radius_m, co
                 candidate[i] = True
         elif frozen[i]:
             candidate[i] = True
-    # hash the candidates
+    # the candidates in the hashed cells of dem.neighbours (edge 2 r_max; the margin unused)
     cell = 2.0 * r_max
-    size = 1
-    while size < 2 * n:
-        size *= 2
-    mask = size - 1
-    head = np.full(size + 1, 0, np.int64)
-    key = np.empty(n, np.int64)
-    for i in range(n):
-        if candidate[i]:
-            key[i] = _cell_key(int(math.floor(position_m[i, 0] / cell)),
-                               int(math.floor(position_m[i, 1] / cell)),
-                               int(math.floor(position_m[i, 2] / cell)), mask)
-            head[key[i] + 1] += 1
-    for b in range(size):
-        head[b + 1] += head[b]
-    fill = head[:-1].copy()
-    members = np.empty(max(head[size], 1), np.int64)
-    for i in range(n):
-        if candidate[i]:
-            members[fill[key[i]]] = i
-            fill[key[i]] += 1
+    lo, _, ny, nz, mask, cell_start, cell_particles, cell_keys, cell_points = _bin_particles(
+        position_m, radius_m, np.zeros(n), candidate, cell)
     # each waker marks the candidates it could reach: they stay or become active
     reached = np.zeros(n, np.bool_)
     for i in range(n):
@@ -238,23 +212,25 @@ def update_frozen(position_m, velocity_mps, angular_velocity_radps, radius_m, co
         v = math.sqrt(velocity_mps[i, 0] ** 2 + velocity_mps[i, 1] ** 2 + velocity_mps[i, 2] ** 2)
         travel = (v + gravity_mps2 * horizon_s) * horizon_s
         search = radius_m[i] + 3.0 * r_max + travel  # the reach below for r_j <= r_max
-        lo = np.empty(3, np.int64)
-        hi = np.empty(3, np.int64)
-        for a in range(3):
-            lo[a] = int(math.floor((position_m[i, a] - search) / cell))
-            hi[a] = int(math.floor((position_m[i, a] + search) / cell))
-        for ix in range(lo[0], hi[0] + 1):
-            for iy in range(lo[1], hi[1] + 1):
-                for iz in range(lo[2], hi[2] + 1):
-                    b = _cell_key(ix, iy, iz, mask)
-                    for k in range(head[b], head[b + 1]):
-                        j = members[k]
-                        dx = position_m[i, 0] - position_m[j, 0]
-                        dy = position_m[i, 1] - position_m[j, 1]
-                        dz = position_m[i, 2] - position_m[j, 2]
-                        reach = radius_m[i] + radius_m[j] + 2.0 * r_max + travel
+        first = np.empty(3, np.int64)
+        last = np.empty(3, np.int64)
+        for a in range(3):  # floor: a waker may lie below the candidates' corner lo
+            first[a] = int(math.floor((position_m[i, a] - search - lo[a]) / cell))
+            last[a] = int(math.floor((position_m[i, a] + search - lo[a]) / cell))
+        for cx in range(first[0], last[0] + 1):
+            for cy in range(first[1], last[1] + 1):
+                for cz in range(first[2], last[2] + 1):
+                    key = _cell_key(cx, cy, cz)
+                    b = _bucket(cx, cy, cz, ny, nz, mask)
+                    for k in range(cell_start[b], cell_start[b + 1]):
+                        if cell_keys[k] != key:
+                            continue  # another cell in the same bucket
+                        dx = position_m[i, 0] - cell_points[k, 0]
+                        dy = position_m[i, 1] - cell_points[k, 1]
+                        dz = position_m[i, 2] - cell_points[k, 2]
+                        reach = radius_m[i] + cell_points[k, 3] + 2.0 * r_max + travel
                         if dx * dx + dy * dy + dz * dz < reach * reach:
-                            reached[j] = True
+                            reached[cell_particles[k]] = True
     woken = 0
     for i in range(n):
         if frozen[i]:

@@ -87,6 +87,8 @@ class Simulation:
         self.active = self.state.status != OUT_OF_DOMAIN
         self.frozen = np.zeros(n, bool)
         self.freezer = Freezer(config.freeze, self.dt_s) if config.freeze.enabled else None
+        self._path = path
+        self._awake_meshes_checked = False  # at the first step (check_awake_meshes)
         self.overlap_ratio = np.zeros(n)
         self.max_radius_m = float(self.state.radius_m.max())
         self.neighbours = NeighbourList(n, config.skin_ratio * self.max_radius_m, self.max_radius_m,
@@ -307,6 +309,17 @@ class Simulation:
             raise InputError("mesh", f"unknown mesh {name!r}; defined: {', '.join(self.meshes)}")
         return self.meshes[name]
 
+    def check_awake_meshes(self) -> None:
+        """InputError unless each name of ``dem.freeze.awake_meshes`` is a mesh wall. The first
+        ``step`` checks it: a twin adds its coupled meshes after building the simulation, so a
+        caller that adds meshes checks it once they are all there (``twin.twin_run.TwinRun``)."""
+        for k, name in enumerate(self.config.freeze.awake_meshes):
+            if name not in self.meshes:
+                meshes = ", ".join(self.meshes) or "none"
+                raise InputError(f"{self._path}.freeze.awake_meshes.{k}",
+                                 f"{name!r} is not a mesh of this scenario; meshes: {meshes}")
+        self._awake_meshes_checked = True
+
     def add_force_term(self, term: ForceTerm) -> None:
         """Add an extra per-particle force evaluated every step after the contact forces."""
         if hasattr(term, "bind"):
@@ -316,6 +329,8 @@ class Simulation:
     def step(self, n_steps: int = 1) -> None:
         """Advance `n_steps` steps of dt_s; BlowUpError with step, time and particle on NaN or an
         overlap above ``blowup_overlap_ratio``."""
+        if self.freezer is not None and not self._awake_meshes_checked:
+            self.check_awake_meshes()
         self.mesh_set.reset_wrench()
         threads = numba.get_num_threads()
         if self.n_particles < PARALLEL_MIN_PARTICLES:

@@ -128,9 +128,80 @@ def test_no_grain_freezes_near_a_moving_mesh(speed_mps, awake):
     y = sim.state.position_m[:, 1]
     assert sim.frozen[y < 0.0015].all() and sim.frozen.sum() == 6
     assert not sim.frozen[y > 0.0015].any()
-    raw["freeze"]["awake_meshes"] = ["cup"]
-    with pytest.raises(InputError, match="awake_meshes"):
-        Simulation.from_dict(raw).step(1)
+
+
+def test_an_unknown_awake_mesh_fails_at_the_first_step_not_at_the_start_of_freezing():
+    # The freezing starts at 1 s, but a name that is no mesh fails before the first step is
+    # made, naming the list item and the meshes; a mesh added after building (as a twin adds
+    # its coupled meshes) counts.
+    freeze = {"enabled": True, "start_s": 1.0, "awake_meshes": ["plate", "cup"]}
+    raw = block(layer(1), freeze)
+    raw["walls"].append({"type": "mesh", "name": "plate", "material": "al",
+                         "generator": "lander_deck",
+                         "params": {"n_sides": 4, "circumradius_m": 0.0015, "thickness_m": 0.001},
+                         "position_m": [0.0, 0.005, 0.0]})
+    sim = Simulation.from_dict(raw)
+    with pytest.raises(InputError) as err:
+        sim.step(1)
+    assert err.value.path == "dem.freeze.awake_meshes.1"
+    assert "'cup' is not a mesh of this scenario; meshes: plate" in str(err.value)
+    assert sim.step_count == 0
+    cup = Simulation.from_dict(raw)
+    plate = cup.meshes["plate"]
+    cup.add_mesh("cup", plate.vertices_m + [0.0, 0.01, 0.0], plate.faces, "al")
+    cup.step(1)
+    assert cup.step_count == 1
+
+
+def brute_force_update(x, v, w, r, contacts, active, frozen, g, speed, horizon, rose):
+    """The frozen-set update of the module docstring (no meshes) over all pairs: the frozen
+    and active flags after it."""
+    vs = np.sqrt(v[:, 0] ** 2 + v[:, 1] ** 2 + v[:, 2] ** 2)
+    ws = r * np.sqrt(w[:, 0] ** 2 + w[:, 1] ** 2 + w[:, 2] ** 2)
+    hopping = ~rose & (contacts == 0)
+    waker = active & rose & ((vs >= speed) | (ws >= speed) | (contacts == 0))
+    candidate = (active & ~waker & ~hopping) | frozen
+    travel = (vs + g * horizon) * horizon
+    d = x[waker][:, None, :] - x[None, :, :]
+    reach = r[waker][:, None] + r[None, :] + 2.0 * r.max() + travel[waker][:, None]
+    reached = candidate & ((d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2]
+                            < reach * reach).any(axis=0))
+    now_frozen = (frozen & ~reached) | (candidate & ~frozen & ~reached)
+    return now_frozen, active & ~now_frozen | (frozen & reached)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_hashed_update_marks_what_an_all_pairs_search_marks(seed):
+    # A random bed: 600 grains of radius 0.2-0.6 mm, a third frozen, speeds from 1 mm/s to
+    # 1 m/s, some without contact, some never below the settled height; the wakers spread
+    # over a box five times the size of the frozen grains' box, so that some lie below and
+    # beyond it (cells left of the binned candidates' corner). The cell search must find every
+    # pair that the all-pairs test finds: equal flags, and the woken count.
+    from dem.freeze import update_frozen
+
+    rng = np.random.default_rng(seed)
+    n = 600
+    r = rng.uniform(0.2e-3, 0.6e-3, n)
+    frozen = rng.random(n) < 0.35
+    x = rng.uniform(-0.004, 0.004, (n, 3)) * np.where(frozen, 1.0, 5.0)[:, None]
+    v = rng.normal(0.0, 1.0, (n, 3)) * rng.choice([1e-3, 0.01, 0.2, 1.0], (n, 1),
+                                                 p=[0.4, 0.4, 0.15, 0.05])
+    w = rng.normal(0.0, 1.0, (n, 3)) * rng.choice([1.0, 30.0], (n, 1))
+    v[frozen] = 0.0
+    w[frozen] = 0.0
+    contacts = (rng.integers(0, 4, n) * (rng.random(n) < 0.8)).astype(np.int32)
+    active = ~frozen & (rng.random(n) > 0.02)  # a few out of the domain: neither
+    rose = rng.random(n) < 0.7
+    g, speed, horizon = 9.81, 0.005, 2e-3
+    expected_frozen, expected_active = brute_force_update(x, v, w, r, contacts, active, frozen,
+                                                          g, speed, horizon, rose)
+    none = np.zeros((0, 3))
+    woken = update_frozen(x, v, w, r, contacts, active, frozen, g, speed, 0.0, horizon, rose,
+                          none, np.zeros((0, 3, 3)), np.zeros((0, 6)), np.zeros(0))
+    assert np.array_equal(frozen, expected_frozen)
+    assert np.array_equal(active, expected_active)
+    assert woken > 0 and frozen.sum() > 0  # both rules were exercised
+    assert np.all(v[frozen] == 0.0)
 
 
 def test_grains_below_the_settled_height_freeze_whatever_their_speed():
