@@ -311,8 +311,8 @@ class Simulation:
 
     def check_awake_meshes(self) -> None:
         """InputError unless each name of ``dem.freeze.awake_meshes`` is a mesh wall. The first
-        ``step`` checks it: a twin adds its coupled meshes after building the simulation, so a
-        caller that adds meshes checks it once they are all there (``twin.twin_run.TwinRun``)."""
+        ``step`` checks it, not the constructor: a twin adds its coupled meshes after building
+        the simulation; a caller that adds meshes may check earlier, once all are added."""
         for k, name in enumerate(self.config.freeze.awake_meshes):
             if name not in self.meshes:
                 meshes = ", ".join(self.meshes) or "none"
