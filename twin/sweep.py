@@ -139,11 +139,12 @@ def plan(config: SweepConfig, check: bool = True) -> list[Point]:
     return list(points.values())
 
 
-def run_point(base: dict, overrides: dict[str, Any], out_dir: str, seed: int,
-              scale: float | None) -> dict:
-    """Run one point as an ordinary scenario into `out_dir`; return its results.json figures."""
-    from twin.runners import run_scenario
+PointFunction = Callable[[dict, dict, str, int, "float | None"], dict]
 
+
+def _point_dir(base: dict, overrides: dict[str, Any], out_dir: str, seed: int,
+               scale: float | None) -> tuple[Scenario, RunDir]:
+    """The validated point scenario and its run directory, set up (scenario.yaml, run.json)."""
     raw = apply_point(base, overrides)
     if scale is not None:
         raw = scale_scenario(raw, scale)
@@ -154,10 +155,31 @@ def run_point(base: dict, overrides: dict[str, Any], out_dir: str, seed: int,
     run_dir.path.mkdir(parents=True, exist_ok=True)
     run_dir.write_setup(raw, {"sweep_point": overrides, "seed": seed, "scale": scale,
                               "overrides": [], "kind": scenario.kind})
+    return scenario, run_dir
+
+
+def run_point(base: dict, overrides: dict[str, Any], out_dir: str, seed: int,
+              scale: float | None) -> dict:
+    """Run one point as an ordinary scenario into `out_dir`; return its results.json figures."""
+    from twin.runners import run_scenario
+
+    scenario, run_dir = _point_dir(base, overrides, out_dir, seed, scale)
     return run_scenario(scenario, run_dir, seed, show_progress=False)
 
 
-PointFunction = Callable[[dict, dict, str, int, "float | None"], dict]
+def run_scoop_point(base: dict, overrides: dict[str, Any], out_dir: str, seed: int,
+                    scale: float | None) -> dict:
+    """Run one point as a scoop sample chain (``twin.studies.run_scoop_chain``, the bed seeded
+    by `seed`) into `out_dir`; return the figures ``twin regress`` guards (also results.json)."""
+    from twin.studies import regression_figures, run_scoop_chain
+
+    scenario, run_dir = _point_dir(base, overrides, out_dir, seed, scale)
+    figures = regression_figures(run_scoop_chain(scenario.raw, seed, run_dir.path))
+    return run_dir.update_results(figures)
+
+
+POINT_RUNNERS: dict[str, PointFunction] = {"scenario": run_point, "scoop_chain": run_scoop_point}
+"""``sweep.runner`` -> the point function that runs each point."""
 
 
 def run_sweep(
@@ -165,7 +187,7 @@ def run_sweep(
     out_dir: str | Path,
     scheduler: str | None = None,
     scale: float | None = None,
-    point_function: PointFunction = run_point,
+    point_function: PointFunction | None = None,
     client=None,
 ) -> dict:
     """Run the sweep of `scenario` into `out_dir` and write the result tables.
@@ -177,13 +199,15 @@ def run_sweep(
             (``workers`` thread workers, one thread each).
         scale: ``--scale`` for every point (overrides ``point_scale``).
         point_function: ``f(base, overrides, point_dir, seed, scale) -> results`` (tests
-            inject a cheap or failing one; it must be importable by the workers).
+            inject a cheap or failing one; it must be importable by the workers); None: the
+            one of ``sweep.runner`` (:data:`POINT_RUNNERS`).
         client: An existing ``distributed.Client`` to use (then `scheduler` is ignored).
 
     Returns:
         Summary: points, finished, failed, errors (id -> message), tables (written files).
     """
     config: SweepConfig = scenario.blocks["sweep"]
+    point_function = point_function or POINT_RUNNERS[config.runner]
     out = Path(out_dir)
     (out / POINTS_DIR).mkdir(parents=True, exist_ok=True)
     points = plan(config)

@@ -142,6 +142,11 @@ class SweepConfig:
     metrics: list[Metric] = spec("figures read from each point's results.json", default=[])
     scoring: Scoring = spec("figure-of-merit weights", default=None)
     seed: int = spec("seed of every point", default=0)
+    runner: Literal["scenario", "scoop_chain"] = spec(
+        "how a point runs: scenario (as `twin run`, figures from its results.json) or "
+        "scoop_chain (a scoop sample chain as twin.studies.run_scoop_chain, the bed seeded by "
+        "`seed`; figures: the loss, delivered, retained and collection shares that `twin "
+        "regress` guards, e.g. total_loss_pct, loss_deposit_pct)", default="scenario")
     retries: int = spec("retries of a failed point", default=1, ge=0)
     workers: int = spec("workers of the embedded local Dask cluster", default=2, ge=1)
     point_scale: float | None = spec(
