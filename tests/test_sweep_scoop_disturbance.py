@@ -8,6 +8,7 @@ import math
 
 import pytest
 
+from dem.errors import InputError
 from twin import studies, sweep
 from twin.scenario import load_raw, validate
 
@@ -55,7 +56,8 @@ def fake_chain(raw, seed=0, out_dir=None):
 def test_the_sweep_runs_each_point_as_a_scoop_chain_seeded_by_the_sweep(tmp_path, monkeypatch):
     # Run through `twin sweep`'s own path (an embedded cluster, one worker) with the chain
     # replaced: each point's results are the regress figures of its chain run with the bed
-    # seeded by sweep.seed, and the points table lists them per point.
+    # seeded by sweep.seed, and the points table lists them per point; the directory is then
+    # refused to a sweep of another seed (point ids name the overrides only).
     monkeypatch.setattr(studies, "run_scoop_chain", fake_chain)
     raw = load_raw("sensitivity_scoop_disturbance_0p1g", ["sweep.seed=2", "sweep.workers=1"])
     summary = sweep.run_sweep(validate(raw), tmp_path)
@@ -70,3 +72,7 @@ def test_the_sweep_runs_each_point_as_a_scoop_chain_seeded_by_the_sweep(tmp_path
     assert written == point["results"]
     table = (tmp_path / "points.md").read_text()
     assert "| RA3 |" in table and f"{10 * math.pi + 2.0:.4f}" in table
+    # the same directory with another bed seed: its finished points are not this sweep's
+    raw = load_raw("sensitivity_scoop_disturbance_0p1g", ["sweep.seed=1", "sweep.workers=1"])
+    with pytest.raises(InputError, match="run with seed 2, scale None; this sweep has seed 1"):
+        sweep.run_sweep(validate(raw), tmp_path)

@@ -214,6 +214,12 @@ def run_sweep(
     scale = scale if scale is not None else config.point_scale
     done = {p.id: json.loads(_point_file(out, p.id).read_text())
             for p in points if _point_file(out, p.id).is_file()}
+    for record in done.values():  # point ids name the overrides only, not the seed and scale
+        made = (record.get("seed", config.seed), record.get("scale", scale))
+        if made != (config.seed, scale):
+            raise InputError("--out", f"{out}: point {record['id']} there was run with seed "
+                             f"{made[0]}, scale {made[1]}; this sweep has seed {config.seed}, "
+                             f"scale {scale}: give another directory")
     todo = [p for p in points if p.id not in done]
     log.info("%s: %d unique points, %d already finished", scenario.name, len(points), len(done))
     errors: dict[str, str] = {}
@@ -304,7 +310,7 @@ def _execute(client, config, out, todo, done, scale, point_function) -> dict[str
                                            "traceback": "".join(traceback.format_exception(exc))})
             continue
         record = {"id": point.id, "labels": point.labels, "overrides": point.overrides,
-                  "attempts": attempt, "results": results}
+                  "seed": config.seed, "scale": scale, "attempts": attempt, "results": results}
         atomic_write_json(_point_file(out, point.id), record)
         error_file.unlink(missing_ok=True)
         done[point.id] = record
