@@ -190,3 +190,15 @@ def test_drop_test_experiment_reads_the_rebound(tmp_path):
     figures = measure(scenario.blocks["experiment"], scenario.blocks["dem"], tmp_path)
     assert figures["restitution_realised"] == pytest.approx(1.1 / 1.7)
     assert figures["restitution_input"] == 0.6612
+
+
+def test_unknown_awake_mesh_is_refused_by_validate():
+    # The twin adds its coupled meshes (cutters, guide, cup) after building the DEM, so
+    # `dem.freeze.awake_meshes` is checked once they are in: validate names the bad entry and
+    # lists the meshes that do exist.
+    done = _validate("dual_rasp_collection_1g_10000rpm_ci_steady",
+                     "--set=dem.freeze.awake_meshes=[cutter_left, no_such_mesh]")
+    assert done.returncode == 2, done.stderr
+    line = done.stderr.strip()
+    assert "dem.freeze.awake_meshes.1" in line and "'no_such_mesh'" in line, line
+    assert "cutter_left" in line and "cup" in line and "Traceback" not in line, line

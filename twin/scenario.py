@@ -185,7 +185,7 @@ def probe_dem(raw_dem: dict) -> None:
     cross-field checks (InputError)."""
     from dem.simulation import Simulation
 
-    Simulation.from_dict(_probe_block(raw_dem))
+    Simulation.from_dict(_probe_block(raw_dem)).check_awake_meshes()
 
 
 def library(directory: Path = LIBRARY_DIR) -> list[Path]:

@@ -116,6 +116,7 @@ class TwinRun:
                                 dcfg.joints, config.hold_joints)
         if self.sim is not None:
             self._add_meshes()
+            self.sim.check_awake_meshes()
         self.coupler = Coupler(self.model, self.data, coupling, self.drive, self.sim)
         if self.lander is not None:
             self.lander.settle(self.model, self.data, self.drive)
