@@ -30,12 +30,14 @@ Axes: the dissertation's Y is vertical, X horizontal; here they are the world z 
 from __future__ import annotations
 
 import math
+import sys
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
 from dem.errors import InputError
-from dem.schema import block, spec
+from dem.schema import block, load, spec
 
 EARTH_GRAVITY_MPS2 = 9.81
 """Gravity of the 1 g measurements of table 4.41 (table 4.38 value), m/s²."""
@@ -149,17 +151,23 @@ class DisturbanceModel:
         i = self.names.index(name)
         return float(self._accel[i] / self._omega[i] ** 2)
 
-    def evaluate(self, time_s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """World-frame position, velocity and acceleration offsets of the tool.
+    def line_acceleration_mps2(self, name: str) -> float:
+        """Amplitude of phase `name`'s line alone, A·|axes| (eq. 4.31), m/s²: A on one axis, √2 A
+        for the deposit's in-phase x and z."""
+        i = self.names.index(name)
+        return float(self._accel[i] * np.linalg.norm(self._axes[i]))
+
+    def _lines(self, time_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every line under its trapezoidal envelope e(t), along its own axes: p = e p₀ (eq. 4.32),
+        v = ė p₀ + e ṗ₀, a = 2 ė ṗ₀ + e p̈₀ (ë = 0 between the corners of a linear ramp).
 
         Args:
-            time_s: a scalar or float64[K] (s).
+            time_s: float64[K] (s).
 
         Returns:
-            (p, v, a), float64[K, 3] each (or [3] for a scalar), m, m/s, m/s².
+            (p, v, a), float64[K, L] each for the L lines, m, m/s, m/s².
         """
-        t = np.atleast_1d(np.asarray(time_s, dtype=float))[:, None]
-        tau = t - self._start
+        tau = time_s[:, None] - self._start
         length = self._end - self._start
         inside = (tau > 0) & (tau < length)
         ramp = np.where(self._ramp > 0, self._ramp, 1.0)
@@ -173,9 +181,112 @@ class DisturbanceModel:
         pos = -self._accel / self._omega**2 * s
         vel = -self._accel / self._omega * c
         acc = self._accel * s
-        p = (env * pos) @ self._axes
-        v = (denv * pos + env * vel) @ self._axes
-        a = (2 * denv * vel + env * acc) @ self._axes
+        return env * pos, denv * pos + env * vel, 2 * denv * vel + env * acc
+
+    def evaluate(self, time_s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World-frame position, velocity and acceleration offsets of the tool.
+
+        Args:
+            time_s: a scalar or float64[K] (s).
+
+        Returns:
+            (p, v, a), float64[K, 3] each (or [3] for a scalar), m, m/s, m/s².
+        """
+        t = np.atleast_1d(np.asarray(time_s, dtype=float))
+        p, v, a = (x @ self._axes for x in self._lines(t))
         if np.ndim(time_s) == 0:
             return p[0], v[0], a[0]
         return p, v, a
+
+    def line_peaks(self, sample_s: float = 1e-4) -> dict[str, LinePeaks]:
+        """What the trapezoidal envelope adds to each phase's line (eq. 4.31-4.32, §4.4.1).
+
+        The envelope's slope ė = ±1/τ adds 2 ė ṗ₀ to the line's acceleration, at most 2 A/(ωτ),
+        and each corner of a linear ramp of duration τ steps the velocity by |p₀|/τ there. The
+        peak |a| is sampled every `sample_s` over the phase and at both sides of each corner;
+        the velocity steps are the one-sided limits at the corners (start, start + τ, end - τ,
+        end), 1 ns either side.
+
+        Args:
+            sample_s: sampling interval of the peak acceleration (s), > 0.
+
+        Returns:
+            phase name -> :class:`LinePeaks`, the phases in table order.
+        """
+        if not sample_s > 0:
+            raise InputError("sample_s", f"must be > 0 s, got {sample_s}")
+        side_s = 1e-9
+        peaks = {}
+        for i, name in enumerate(self.names):
+            length = self._end[i] - self._start[i]
+            corners = self._start[i] + np.array([0.0, self._ramp[i], length - self._ramp[i],
+                                                 length])
+            _, before, a_before = (x[:, i] for x in self._lines(corners - side_s))
+            _, after, a_after = (x[:, i] for x in self._lines(corners + side_s))
+            t = self._start[i] + sample_s * np.arange(math.ceil(length / sample_s) + 1)
+            a = self._lines(t)[2][:, i]
+            norm = float(np.linalg.norm(self._axes[i]))
+            peak = max(np.abs(a).max(), np.abs(a_before).max(), np.abs(a_after).max())
+            peaks[name] = LinePeaks(line_acceleration_mps2=self.line_acceleration_mps2(name),
+                                    peak_acceleration_mps2=norm * float(peak),
+                                    velocity_step_mps=norm * float(np.abs(after - before).max()))
+        return peaks
+
+
+@dataclass(frozen=True)
+class LinePeaks:
+    """One phase's prescribed disturbance under its envelope (:meth:`DisturbanceModel.line_peaks`).
+
+    Attributes:
+        line_acceleration_mps2: the line alone, A·|axes| (eq. 4.31), m/s².
+        peak_acceleration_mps2: peak |a| of the line under the envelope, m/s².
+        velocity_step_mps: largest velocity step |Δv| at a corner of the envelope, m/s.
+    """
+
+    line_acceleration_mps2: float
+    peak_acceleration_mps2: float
+    velocity_step_mps: float
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m twin.disturbances SCENARIO [--set KEY=VALUE ...]``: print each phase's
+    :class:`LinePeaks` for a twin scenario (MuJoCo only, no DEM), accelerations also in units of
+    the scenario's |g|; returns the exit status (2 on bad input)."""
+    import argparse
+
+    from twin.scenario import load_raw
+    from twin.twin_config import TwinConfig
+    from twin.twin_run import TwinRun
+
+    parser = argparse.ArgumentParser(prog="python -m twin.disturbances", description=main.__doc__)
+    parser.add_argument("scenario", help="scenario file (a library name or a path)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE", help="dotted override, as for twin run")
+    args = parser.parse_args(argv)
+    try:
+        raw = load_raw(args.scenario, args.overrides)
+        if not isinstance(raw.get("twin"), dict):
+            raise InputError("twin", f"{args.scenario} has no twin: block")
+        twin = dict(raw["twin"])
+        if twin.get("gravity_mps2") is None and isinstance(raw.get("dem"), dict):
+            from dem.config import DemConfig
+
+            twin["gravity_mps2"] = list(load(DemConfig, raw["dem"], "dem").gravity_mps2)
+        run = TwinRun(load(TwinConfig, twin, "twin"), None)
+        if run.disturbance is None:
+            raise InputError("twin.effects.disturbances.enabled", "is false: no disturbance")
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    g = float(np.linalg.norm(run.model.opt.gravity))
+    print(f"{'phase':16s} {'line g':>8s} {'peak g':>8s} {'line m/s2':>10s} {'peak m/s2':>10s} "
+          f"{'step mm/s':>10s}   (g = {g:.4g} m/s2)")
+    for name, peak in run.disturbance.line_peaks().items():
+        line, top = peak.line_acceleration_mps2, peak.peak_acceleration_mps2
+        print(f"{name:16s} {line / g:8.3f} {top / g:8.3f} {line:10.4f} {top:10.4f} "
+              f"{peak.velocity_step_mps * 1e3:10.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
