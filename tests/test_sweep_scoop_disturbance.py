@@ -76,3 +76,21 @@ def test_the_sweep_runs_each_point_as_a_scoop_chain_seeded_by_the_sweep(tmp_path
     raw = load_raw("sensitivity_scoop_disturbance_0p1g", ["sweep.seed=1", "sweep.workers=1"])
     with pytest.raises(InputError, match="run with seed 2, scale None; this sweep has seed 1"):
         sweep.run_sweep(validate(raw), tmp_path)
+
+
+@pytest.mark.parametrize("override, lacks", [
+    ("sweep.base=dual_rasp_free_flow_1g_10000rpm_ci.yaml", "motion phases"),
+    ("sweep.base.twin.collection_volume=null", "collection_volume"),
+])
+def test_a_scoop_chain_runner_refuses_a_base_that_is_no_scoop_chain(override, lacks):
+    # Each point would otherwise fail only when run (chain_figures reads the scoop phases, the
+    # collection volume is the cavity): validate names sweep.runner and what the base lacks.
+    raw = load_raw("sensitivity_scoop_disturbance_1g", [override])
+    if override.startswith("sweep.base="):
+        from twin.scenario import inline_sweep_base
+        from twin.studies import SCENARIO_DIR
+
+        inline_sweep_base(raw, SCENARIO_DIR)
+    with pytest.raises(InputError) as err:
+        validate(raw, deep=True)
+    assert err.value.path == "sweep.runner" and lacks in err.value.message

@@ -127,6 +127,8 @@ def plan(config: SweepConfig, check: bool = True) -> list[Point]:
         points[pid].labels.append(label)
 
     add({}, "baseline", "sweep.base")
+    if check:
+        check_runner(config)
     for i, parameter in enumerate(config.one_at_a_time):
         for j, value in enumerate(parameter.values):
             add(parameter_overrides(parameter, value, base), f"{parameter.code}{j + 1}",
@@ -139,7 +141,38 @@ def plan(config: SweepConfig, check: bool = True) -> list[Point]:
     return list(points.values())
 
 
+def check_runner(config: SweepConfig) -> None:
+    """Refuse a base that ``sweep.runner`` cannot run: a ``scoop_chain`` point needs a twin
+    scoop sample chain (``dem.particles.bed``, ``twin.collection_volume`` and the motion phases
+    ``twin.studies.SCOOP_PHASES``, which ``twin.studies.chain_figures`` reads).
+
+    Raises:
+        InputError: at ``sweep.runner``, naming what the base lacks.
+    """
+    if config.runner != "scoop_chain":
+        return
+    from twin.studies import SCOOP_PHASES
+
+    base = config.base
+    twin = base.get("twin") if base.get("kind") == "twin" else None
+    if not isinstance(twin, dict):
+        raise InputError("sweep.runner", f"scoop_chain runs a twin scoop sample chain; the base "
+                         f"is kind {base.get('kind')!r}: use runner: scenario")
+    phases = {m.get("name") for m in twin.get("motions", []) if isinstance(m, dict)}
+    lacking = [p for p in SCOOP_PHASES if p not in phases]
+    if lacking:
+        raise InputError("sweep.runner", f"scoop_chain needs the motion phases "
+                         f"{list(SCOOP_PHASES)}; the base lacks {lacking}: use runner: scenario")
+    if twin.get("collection_volume") is None:
+        raise InputError("sweep.runner", "scoop_chain needs the base's twin.collection_volume "
+                         "(the scoop cavity): use runner: scenario")
+    if "bed" not in base.get("dem", {}).get("particles", {}):
+        raise InputError("sweep.runner", "scoop_chain seeds the base's dem.particles.bed, which "
+                         "it lacks: use runner: scenario")
+
+
 PointFunction = Callable[[dict, dict, str, int, "float | None"], dict]
+"""``f(base, overrides, point_dir, seed, scale) -> results`` of one point."""
 
 
 def _point_dir(base: dict, overrides: dict[str, Any], out_dir: str, seed: int,
@@ -170,7 +203,8 @@ def run_point(base: dict, overrides: dict[str, Any], out_dir: str, seed: int,
 def run_scoop_point(base: dict, overrides: dict[str, Any], out_dir: str, seed: int,
                     scale: float | None) -> dict:
     """Run one point as a scoop sample chain (``twin.studies.run_scoop_chain``, the bed seeded
-    by `seed`) into `out_dir`; return the figures ``twin regress`` guards (also results.json)."""
+    by `seed`) into `out_dir`; add the figures ``twin regress`` guards to its results.json and
+    return that file's figures (the run's and those)."""
     from twin.studies import regression_figures, run_scoop_chain
 
     scenario, run_dir = _point_dir(base, overrides, out_dir, seed, scale)
