@@ -203,6 +203,8 @@ class MeshFrame:
     @classmethod
     def from_pose(cls, origin_m, quaternion_wxyz, velocity_mps=(0.0, 0.0, 0.0),
                   angular_velocity_radps=(0.0, 0.0, 0.0)) -> MeshFrame:
+        """The frame at `origin_m` ``[3]`` (m) turned by `quaternion_wxyz` ``[4]``, moving with
+        `velocity_mps` and `angular_velocity_radps` ``[3]`` (default: at rest)."""
         rotation = np.zeros(9)
         mujoco.mju_quat2Mat(rotation, np.asarray(quaternion_wxyz, dtype=float))
         return cls(np.asarray(origin_m, float), rotation.reshape(3, 3),
@@ -211,6 +213,12 @@ class MeshFrame:
     def to_local(self, points_m: np.ndarray) -> np.ndarray:
         """World points ``[n, 3]`` (m) in the mesh frame."""
         return (points_m - self.origin_m) @ self.rotation
+
+    def in_box(self, points_m: np.ndarray, min_m, max_m) -> np.ndarray:
+        """bool ``[n]``: which world points ``[n, 3]`` (m) lie in the box from `min_m` to `max_m`
+        ``[3]`` (m, mesh frame, faces included)."""
+        local = self.to_local(points_m)
+        return np.all((local >= min_m) & (local <= max_m), axis=1)
 
     def relative_velocity_mps(self, points_m: np.ndarray, velocity_mps: np.ndarray) -> np.ndarray:
         """Velocities ``[n, 3]`` of world points ``[n, 3]`` relative to the moving frame (world

@@ -502,8 +502,7 @@ def in_box(position_m: np.ndarray, frame_position_m: np.ndarray, frame_quaternio
            box: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     """bool[N]: which of the points `position_m` [N,3] lie in the box (min_m, max_m) of a frame
     at `frame_position_m` [3] turned by `frame_quaternion_wxyz` [4] (all world frame, m)."""
-    local = MeshFrame.from_pose(frame_position_m, frame_quaternion_wxyz).to_local(position_m)
-    return np.all((local >= box[0]) & (local <= box[1]), axis=1)
+    return MeshFrame.from_pose(frame_position_m, frame_quaternion_wxyz).in_box(position_m, *box)
 
 
 class RecordedSnapshots:

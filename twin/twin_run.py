@@ -367,8 +367,7 @@ class _Series:
         s = self.run.sim.state
         out = np.zeros(len(self.volume_names))
         for j, (mesh, (lo, hi)) in enumerate(zip(self.volume_mesh, self.volume_box)):
-            local = self.run.coupler.mesh_frame(mesh).to_local(s.position_m)
-            inside = np.all((local >= lo) & (local <= hi), axis=1)
+            inside = self.run.coupler.mesh_frame(mesh).in_box(s.position_m, lo, hi)
             out[j] = s.mass_kg[inside].sum()
         return out
 
