@@ -64,3 +64,20 @@ def test_the_cavity_follows_the_cup_part_parameters():
                                 "element_size_m": 0.004})
     assert longer.contains(point)[0]
     assert (longer.width_m, longer.height_m) == (CupCavity().width_m, CupCavity().height_m)
+
+
+def test_the_sampled_inlet_rim_finds_the_lowest_point_within_its_stated_bound():
+    # Any "up" direction (a cup turned any way): the lowest of the 721 rim points lies above
+    # the true lowest arc point by at most R (1 - cos 0.125°), R <= the 59 mm inner semi-axis
+    # (0.14 µm); the true one from 200001 arc points (error ~ 59 mm (π/400000)² / 8, 4e-13 m).
+    cup = CupCavity()
+    t, a_in, b_in = cup.semi_axes_m()
+    angle = np.linspace(0.0, math.pi, 200001)
+    dense = np.stack([a_in * np.cos(angle), t + b_in * np.sin(angle),
+                      np.full(angle.size, cup.height_m)], axis=1)
+    bound = max(a_in, b_in) * (1.0 - math.cos(math.radians(0.125)))
+    rng = np.random.default_rng(0)
+    for up in rng.normal(size=(50, 3)):
+        up /= np.linalg.norm(up)
+        gap = float((cup.inlet_rim_m @ up).min() - (dense @ up).min())
+        assert -1e-12 <= gap <= bound + 1e-12

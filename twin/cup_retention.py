@@ -60,7 +60,8 @@ class CupCavity:
         """Points (cup frame, ``[721, 3]`` m) on the edge of the inlet opening (the cavity's top
         face, z = height), every 0.25° of the inner semi-elliptical arc, whose ends are the
         corners of its straight edge along the flat wall (a straight edge is lowest at one of
-        its ends): the lowest rim point is found to 0.1 µm."""
+        its ends): the lowest rim point is found to R (1 − cos 0.125°) with R at most the
+        longer inner semi-axis, 0.14 µm for the table 4.34 cup."""
         t, a_in, b_in = self.semi_axes_m()
         angle = np.linspace(0.0, math.pi, 721)
         return np.stack([a_in * np.cos(angle), t + b_in * np.sin(angle),
