@@ -85,6 +85,8 @@ class Freezer:
         self.updates = 0
         self.rose: np.ndarray | None = None  # above settled_below_z_m at an update since start
         self._n_meshes = -1  # the meshes' boxes and extents, computed at the first update
+        self._box_m: np.ndarray | None = None  # [meshes, 6] min/max per axis, mesh frame
+        self._extent_m: np.ndarray | None = None  # [meshes] farthest vertex from the origin
 
     def next_update(self, step: int) -> int:
         """The first step index >= `step` at which the frozen set is updated."""

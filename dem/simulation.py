@@ -466,8 +466,9 @@ class Simulation:
             getattr(self.state, k)[:] = data[k]
         self.step_count = int(data["step_count"])
         self.frozen[:] = data.get("frozen", False)
-        if self.freezer is not None and "freeze.rose" in data:
-            self.freezer.rose = data["freeze.rose"].copy()
+        if self.freezer is not None:  # no "freeze.rose": saved before the first update
+            rose = data.get("freeze.rose")
+            self.freezer.rose = None if rose is None else rose.copy()
         self.active[:] = (self.state.status != OUT_OF_DOMAIN) & ~self.frozen
         self.plane_shear[:] = data["plane_shear"]
         self.plane_roll[:] = data["plane_roll"]
