@@ -318,3 +318,19 @@ def test_free_flow_counts_each_grain_once_at_its_shell_crossing():
     assert shares["near_inlet_elevation_span_deg"] == pytest.approx(
         (math.degrees(math.atan2(0.03, 0.05)), 45.0))
     assert shares["near_inlet_elevation_plane_pct"] == pytest.approx(100 * 2 / 19, abs=1e-3)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["report", "huge", "out"], "invalid choice: 'huge'"),
+    (["report", "ci", "out", "two"], "SEEDS must be a whole number >= 1, got 'two'"),
+    (["report", "ci", "out", "0"], "got '0'"),
+    (["report", "ci", "out", "2", "retentoin"], "'retentoin' is not a study; allowed:"),
+])
+def test_report_arguments_give_one_line_errors(argv, words, capsys):
+    # A bad size, seed count or study name stops before anything runs, with argparse's usage
+    # and one error line that names the argument and what is allowed (exit 2), no traceback.
+    with pytest.raises(SystemExit) as stop:
+        cs.main(argv)
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert words in err[-1] and "Traceback" not in "".join(err), err

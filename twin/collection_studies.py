@@ -64,6 +64,7 @@ each also for the part of the guide nearer the inlet than the focus.
 
 from __future__ import annotations
 
+import argparse
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -967,13 +968,43 @@ def write_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
 
 
 # python -m twin.collection_studies [report SIZE OUT [SEEDS [STUDY..]] [--steady]]
-if __name__ == "__main__":
-    import sys
+def _seed_count(text: str) -> int:
+    """argparse type of ``report``'s SEEDS: a whole number of bed seeds, at least 1."""
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"SEEDS must be a whole number >= 1, got {text!r}")
+    return int(text)
 
-    if sys.argv[1:2] == ["report"]:
-        words = [a for a in sys.argv[2:] if a != "--steady"]
-        report(words[0], Path(words[1]), int(words[2]) if len(words) > 2 else 1,
-               tuple(words[3:]) or tuple(CASES), "--steady" in sys.argv)
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m twin.collection_studies``: write the library's generated scenario files, or
+    ``report SIZE OUT [SEEDS] [STUDY ...] [--steady]`` (:func:`report`); bad arguments give a
+    one-line error naming the argument and what is allowed (exit 2)."""
+    parser = argparse.ArgumentParser(prog="python -m twin.collection_studies",
+                                     description="Generate the Dual-Rasp study scenarios "
+                                                 "(no command) or run a report.")
+    commands = parser.add_subparsers(dest="command")
+    p = commands.add_parser("report", help="run every case of the studies at one size")
+    p.add_argument("size", choices=list(SIZES), help="scenario size")
+    p.add_argument("out", type=Path, help="output directory (results.json, report.md, plots)")
+    p.add_argument("seeds", nargs="?", type=_seed_count, default=1,
+                   help="number of bed seeds, 0 .. SEEDS-1 (default 1)")
+    p.add_argument("studies", nargs="*", metavar="STUDY",
+                   help=f"studies to run, of {', '.join(CASES)} (default all)")
+    p.add_argument("--steady", action="store_true",
+                   help="run each case that has a steady case as that one")
+    args = parser.parse_args(argv)
+    if args.command == "report":
+        unknown = [s for s in args.studies if s not in CASES]
+        if unknown:
+            p.error(f"argument STUDY: {unknown[0]!r} is not a study; "
+                    f"allowed: {', '.join(CASES)}")
+        report(args.size, args.out, args.seeds, tuple(args.studies) or tuple(CASES),
+               args.steady)
     else:
         for written_path in write_scenarios():
             print(written_path)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
