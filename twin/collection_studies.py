@@ -66,6 +66,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -73,6 +74,7 @@ import numpy as np
 
 from dem.beds import BedConfig
 from dem.schema import load
+from twin.checkpoint import Checkpointer, Interrupted
 from twin.cup_retention import CupCavity, cavity_of, cup_contents
 from twin.studies import SCENARIO_DIR, wall_plate, with_bed_seed
 
@@ -454,6 +456,18 @@ class GrainTracker:
         (``TwinRun.thrown``, the mobilised mass of ``twin run``)."""
         return self.run.thrown()
 
+    def state(self) -> dict[str, np.ndarray]:
+        """The tracked quantities as named arrays (stored with a checkpoint)."""
+        return {"entered": self.entered, "inside": self.inside, "retained": self.retained,
+                "history": np.array(self.history, float).reshape(-1, 4)}
+
+    def restore(self, arrays: dict[str, np.ndarray], steps: int) -> None:
+        """Return to a :meth:`state` taken after `steps` MuJoCo steps."""
+        self.entered[:], self.inside, self.retained = (
+            arrays["entered"], arrays["inside"].copy(), arrays["retained"].copy())
+        self.history = [(float(t), int(a), int(b), int(c)) for t, a, b, c in arrays["history"]]
+        self.steps = steps
+
 
 def accounting(run, tracker: GrainTracker, box_m: np.ndarray) -> dict[str, int]:
     """Every grain in exactly one class at the end (module docstring): counts per class, the
@@ -481,42 +495,119 @@ def accounting(run, tracker: GrainTracker, box_m: np.ndarray) -> dict[str, int]:
             "classified_once": int((classes.sum(axis=0) == 1).sum())}
 
 
-def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None,
-             then: dict | None = None) -> dict:
-    """Run a generated scenario mapping with the bed seeded by `seed`; the runner's results plus
-    the study figures (collection, retention, accounting; free flow: flow metrics).
+def run_tracked(raw: dict, seed: int = 0, out_dir: str | Path | None = None, progress=None,
+                checkpointer=None, checkpoint_dir: str | Path | None = None,
+                checkpoint_every_s: float | None = None) -> tuple:
+    """Run a generated scenario mapping with the bed seeded by `seed` and its tracker
+    (:class:`GrainTracker`, or :class:`FlowSampler` without a cup); return ``(run, tracker,
+    figures)``: the runner's results plus the study figures (collection, retention, accounting;
+    free flow: flow metrics). `progress`, `checkpointer`: as ``TwinRun.run``'s.
 
-    `then`: a scenario that continues this one (:func:`steady_scenario`: the same case with a
-    later end), run on from this run's end state (``TwinRun.run``'s checkpoint protocol, in
-    memory; the tracker carries its entered grains and history over); its results and figures
-    are under ``"then"``. Where `then` equals this scenario up to this end (the steady cases:
-    their freezing is inert before it), this is a fresh run of `then` (``TwinRun.run`` resumes
-    bit for bit); not compared with one on a full case."""
+    With `checkpoint_dir`, the run checkpoints there every `checkpoint_every_s` simulated
+    seconds (``twin.checkpoint.Checkpointer``), the tracker's state with each checkpoint, and
+    resumes from its last one (bit for bit); the figures then also hold the end time
+    (``end_s``) and the CPU time of every leg together (``cpu_s``). A SIGINT checkpoints and
+    raises :class:`CaseInterrupted`, which carries the figures of the state reached."""
     from twin.twin_config import TwinConfig
     from twin.twin_run import TwinRun
 
     raw = with_bed_seed(raw, seed)
-    config = load(TwinConfig, raw["twin"], "twin")
-    run = TwinRun(config, raw["dem"], seed=seed)
+    run = TwinRun(load(TwinConfig, raw["twin"], "twin"), raw["dem"], seed=seed)
     tracker = (GrainTracker if "cup" in run.coupler.mesh_names else FlowSampler)(run)
+
+    def figures(results: dict) -> dict:
+        tracker.update()
+        if tracker.cavity is None:
+            return {**results, **free_flow_figures(run, tracker)}
+        return {**results, **cup_figures(run, tracker, raw)}
+
+    if checkpoint_dir is None:
+        return run, tracker, figures(run.run(out_dir, progress, checkpointer))
+    if checkpointer is not None:
+        raise ValueError("give a checkpointer or a checkpoint_dir, not both")
+    with Checkpointer(checkpoint_dir, checkpoint_every_s) as disk:
+        tracked = _TrackedCheckpointer(disk, tracker)
+        try:
+            results = run.run(out_dir, progress, tracked)
+        except Interrupted as exc:
+            raise CaseInterrupted(exc, figures({"end_s": float(run.data.time),
+                                                "cpu_s": tracked.cpu_s()})) from exc
+    return run, tracker, figures({**results, "end_s": float(run.data.time),
+                                  "cpu_s": tracked.cpu_s()})
+
+
+def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None,
+             then: dict | None = None, progress=None, checkpoint_dir: str | Path | None = None,
+             checkpoint_every_s: float | None = None) -> dict:
+    """Run a generated scenario mapping with the bed seeded by `seed`; the runner's results plus
+    the study figures (:func:`run_tracked`, whose `progress`, `checkpoint_dir` and
+    `checkpoint_every_s` these are).
+
+    `then`: a scenario that continues this one (:func:`steady_scenario`: the same case with a
+    later end), run on from this run's end state (``TwinRun.run``'s checkpoint protocol, in
+    memory; the tracker carries its entered grains and history over); its results and figures
+    are under ``"then"`` (with a cup). Where `then` equals this scenario up to this end (the steady cases:
+    their freezing is inert before it), this is a fresh run of `then` (``TwinRun.run`` resumes
+    bit for bit); not compared with one on a full case. Not with `checkpoint_dir`."""
+    from twin.twin_config import TwinConfig
+    from twin.twin_run import TwinRun
+
+    if then is not None and checkpoint_dir is not None:
+        raise ValueError("run_case: `then` runs in memory, without checkpoint_dir")
     at_end = _EndState() if then is not None else None
-    results = run.run(out_dir, checkpointer=at_end)
-    tracked = len(tracker.history)  # the checks made while running (a continuation's too)
-    tracker.update()
-    if tracker.cavity is None:
-        return {**results, **free_flow_figures(run, tracker)}
-    results = {**results, **cup_figures(run, tracker, raw)}
-    if then is not None:
+    run, tracker, results = run_tracked(raw, seed, out_dir, progress, at_end, checkpoint_dir,
+                                        checkpoint_every_s)
+    if then is not None and tracker.cavity is not None:
         then = with_bed_seed(then, seed)
         later = TwinRun(load(TwinConfig, then["twin"], "twin"), then["dem"], seed=seed)
         carried = GrainTracker(later)
         carried.entered[:] = tracker.entered
-        carried.history = tracker.history[:tracked]
+        # the checks made while running: the last row is the end's, from the figures' update
+        carried.history = tracker.history[:-1]
         carried.steps = tracker.steps
         continued = later.run(None, checkpointer=at_end.saved())
         carried.update()
         results["then"] = {**continued, **cup_figures(later, carried, then)}
     return results
+
+
+class CaseInterrupted(Interrupted):
+    """A :func:`run_tracked` run stopped by SIGINT after its checkpoint; `figures` are those of
+    the state reached (resume by running it again with the same `checkpoint_dir`)."""
+
+    def __init__(self, stopped: Interrupted, figures: dict):
+        super().__init__(stopped.directory, stopped.time_s, stopped.step)
+        self.figures = figures
+
+
+class _TrackedCheckpointer:
+    """A ``TwinRun.run`` checkpointer: `disk`'s checkpoints (a ``Checkpointer``) with the
+    tracker's state (``tracker.*`` arrays) and the CPU time of the legs so far (``cpu_s``)."""
+
+    def __init__(self, disk: Checkpointer, tracker: GrainTracker):
+        self.disk, self.tracker = disk, tracker
+        self._cpu_before_s = 0.0
+        self._cpu_start_s = time.process_time()
+
+    def cpu_s(self) -> float:
+        """CPU time of this process and of the legs before it, s."""
+        return round(self._cpu_before_s + time.process_time() - self._cpu_start_s, 1)
+
+    def load(self):
+        saved = self.disk.load()
+        if saved is not None:
+            self.tracker.restore({k[len("tracker."):]: v for k, v in saved.arrays.items()
+                                  if k.startswith("tracker.")}, int(saved.meta["step"]))
+            self._cpu_before_s = float(saved.meta["cpu_s"])
+        return saved
+
+    def poll(self, time_s: float, step: int, make) -> None:
+        def with_tracker():
+            arrays, meta = make()
+            tracked = {f"tracker.{k}": v for k, v in self.tracker.state().items()}
+            return {**arrays, **tracked}, {**meta, "cpu_s": self.cpu_s()}
+
+        self.disk.poll(time_s, step, with_tracker)
 
 
 def cup_figures(run, tracker: GrainTracker, raw: dict) -> dict:
@@ -619,6 +710,20 @@ class FlowSampler(GrainTracker):
         super().__init__(run)
         self.focus_m = np.zeros(3)
         self.crossings = ShellCrossings(run.sim.state.n)
+
+    def state(self) -> dict[str, np.ndarray]:
+        c = self.crossings
+        extra = {} if c._distance_m is None else {"distance_m": c._distance_m}
+        return {**super().state(), "focus_m": self.focus_m, "counted": c.counted,
+                "point_m": c.point_m, "velocity_mps": c.velocity_mps, **extra}
+
+    def restore(self, arrays: dict[str, np.ndarray], steps: int) -> None:
+        super().restore(arrays, steps)
+        c = self.crossings
+        self.focus_m = arrays["focus_m"].copy()
+        c.counted, c.point_m, c.velocity_mps = (arrays[k].copy() for k in (
+            "counted", "point_m", "velocity_mps"))
+        c._distance_m = arrays["distance_m"].copy() if "distance_m" in arrays else None
 
     def update(self) -> None:
         from dem.status import IN_FLIGHT
@@ -817,7 +922,6 @@ def report(size: str, out_dir: Path, seeds: int = 1, studies=tuple(CASES),
     has a steady case (:data:`STEADY`) runs as that one instead (the retention gains at a
     steady cup: ``report ci OUT 3 retention --steady``, docs/dual_rasp_studies.md)."""
     import json
-    import time
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -968,6 +1072,56 @@ def write_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
 
 
 # python -m twin.collection_studies [report SIZE OUT [SEEDS [STUDY..]] [--steady]]
+def add_run_command(commands) -> None:
+    """Add ``run FILE OUT [--seed S] [--checkpoint-every-s X] [--no-progress]``
+    (:func:`run_command`) to the subcommands `commands` (an ``argparse`` subparsers object)."""
+    p = commands.add_parser("run", help="run one library case, checkpointed and resumable")
+    p.add_argument("file", help="library case (a file name in scenarios/) or a scenario path")
+    p.add_argument("out", type=Path, help="run folder (resumed if it has a checkpoint)")
+    p.add_argument("--seed", type=int, default=0, help="bed seed (default 0)")
+    p.add_argument("--checkpoint-every-s", type=float, default=0.1,
+                   help="simulated seconds between checkpoints (default 0.1)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(run_parser=p)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """``run``: library case FILE with the figures of :func:`run_case`, checkpointed in
+    ``OUT/checkpoint`` every X simulated seconds with the tracker's state (:func:`run_tracked`),
+    resumed from OUT's checkpoint if it has one; writes ``OUT/figures.json`` (results, cup or
+    flow figures, ``end_s``, ``cpu_s`` of every leg together). Ctrl-C: checkpoint, the figures
+    so far in ``OUT/partial.json``, exit 130. Returns the exit status."""
+    import sys
+
+    from twin.progress import Progress
+    from twin.rundir import atomic_write_json
+    from twin.scenario import load_raw
+
+    if not args.checkpoint_every_s > 0:
+        args.run_parser.error(f"argument --checkpoint-every-s: must be > 0, got "
+                              f"{args.checkpoint_every_s}")
+    if (args.out / "figures.json").exists():
+        args.run_parser.error(f"argument OUT: {args.out} already finished (figures.json exists)")
+    path = Path(args.file)
+    if not path.is_file() and not (SCENARIO_DIR / args.file).is_file():
+        args.run_parser.error(f"argument FILE: no file {args.file!r} here or in {SCENARIO_DIR}")
+    raw = load_raw(path if path.is_file() else SCENARIO_DIR / args.file)
+    with Progress(raw["twin"]["duration_s"], raw["name"], not args.no_progress) as progress:
+        try:
+            _, _, figures = run_tracked(raw, args.seed, args.out, progress,
+                                        checkpoint_dir=args.out / "checkpoint",
+                                        checkpoint_every_s=args.checkpoint_every_s)
+        except CaseInterrupted as exc:
+            atomic_write_json(args.out / "partial.json", exc.figures)
+            print(f"{exc}; figures so far in {args.out / 'partial.json'}; resume by running the "
+                  "same command again", file=sys.stderr)
+            return 130
+    atomic_write_json(args.out / "figures.json", figures)
+    print(f"{raw['name']}: {figures['end_s']} s simulated, {figures['cpu_s']} CPU s; figures in "
+          f"{args.out / 'figures.json'}")
+    return 0
+
+
 def _seed_count(text: str) -> int:
     """argparse type of ``report``'s SEEDS: a whole number of bed seeds, at least 1."""
     if not text.isdigit() or int(text) < 1:
@@ -992,7 +1146,10 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"studies to run, of {', '.join(CASES)} (default all)")
     p.add_argument("--steady", action="store_true",
                    help="run each case that has a steady case as that one")
+    add_run_command(commands)
     args = parser.parse_args(argv)
+    if args.command == "run":
+        return run_command(args)
     if args.command == "report":
         unknown = [s for s in args.studies if s not in CASES]
         if unknown:

@@ -1,0 +1,73 @@
+"""A library case run with on-disk checkpoints (``collection_studies.run_tracked``, the ``run``
+command): stopped after a checkpoint and resumed, it gives the uninterrupted run's tracker
+history, entered set and figures bit for bit."""
+
+import json
+
+import numpy as np
+import yaml
+
+from twin import collection_studies as cs
+
+CASE = "dual_rasp_collection_1g_10000rpm_ci.yaml"
+# 1 g, 10000 RPM: the first grain enters the cup at 0.046 s (seed 0), so a stop at 0.047 s
+# falls between entries (two in by then, three at the 0.050 s end)
+END_S, STOP_S = 0.050, 0.047
+NOT_COMPARED = {"coupling_wall_time_s", "wall_time_s", "end_s", "cpu_s"}  # timings, legs
+
+
+class StopAfterSave(cs.Checkpointer):
+    """A checkpointer that asks for a stop (as SIGINT does) once it has saved a checkpoint."""
+
+    def save(self, *args, **kwargs):
+        super().save(*args, **kwargs)
+        self.request_stop()
+
+
+def _figures(figures: dict) -> dict:
+    return json.loads(json.dumps({k: v for k, v in figures.items() if k not in NOT_COMPARED},
+                                 default=float))
+
+
+def test_stopped_after_a_checkpoint_then_resumed_equals_the_uninterrupted_run(tmp_path,
+                                                                              monkeypatch):
+    raw = cs.scenario(CASE)
+    raw["twin"]["duration_s"] = END_S
+    _, clean_tracker, clean = cs.run_tracked(raw, seed=0)
+    assert clean["entered_particles"] >= 2  # else the test would not see the entered set carried
+
+    monkeypatch.setattr(cs, "Checkpointer", StopAfterSave)
+    stopped = tmp_path / "stopped" / "checkpoint"
+    try:
+        cs.run_tracked(raw, 0, checkpoint_dir=stopped, checkpoint_every_s=STOP_S)
+    except cs.CaseInterrupted as exc:
+        partial = exc.figures
+    else:
+        raise AssertionError("the run was not stopped")
+    monkeypatch.undo()
+    # the partial figures: the state at the stop, its history the clean run's up to there
+    assert STOP_S < partial["end_s"] < END_S
+    assert 1 <= partial["entered_particles"] < clean["entered_particles"]
+    assert partial["cup_history"][:-1] == [
+        row for row in clean["cup_history"] if row[0] <= partial["end_s"]]
+
+    # resumed (a copy of the checkpoint resumes through the command as well)
+    command = tmp_path / "command"
+    (command / "checkpoint").mkdir(parents=True)
+    for file in stopped.iterdir():
+        (command / "checkpoint" / file.name).write_bytes(file.read_bytes())
+    _, tracker, resumed = cs.run_tracked(raw, 0, checkpoint_dir=stopped,
+                                         checkpoint_every_s=STOP_S)
+    assert tracker.history == clean_tracker.history
+    np.testing.assert_array_equal(tracker.entered, clean_tracker.entered)
+    np.testing.assert_array_equal(tracker.retained, clean_tracker.retained)
+    assert _figures(resumed) == _figures(clean)
+    assert abs(resumed["end_s"] - END_S) < 1e-9  # MuJoCo's time, a sum of 0.2 ms steps
+    assert resumed["cpu_s"] >= partial["cpu_s"]  # the legs' CPU times add up
+
+    file = tmp_path / "case.yaml"
+    file.write_text(yaml.safe_dump(raw, sort_keys=False))
+    assert cs.main(["run", str(file), str(command), "--checkpoint-every-s", str(STOP_S),
+                    "--no-progress"]) == 0
+    written = json.loads((command / "figures.json").read_text())
+    assert _figures(written) == _figures(clean)
