@@ -5,6 +5,7 @@ history, entered set and figures bit for bit."""
 import json
 
 import numpy as np
+import pytest
 import yaml
 
 from twin import collection_studies as cs
@@ -51,7 +52,7 @@ def test_stopped_after_a_checkpoint_then_resumed_equals_the_uninterrupted_run(tm
     assert partial["cup_history"][:-1] == [
         row for row in clean["cup_history"] if row[0] <= partial["end_s"]]
 
-    # resumed (a copy of the checkpoint resumes through the command as well)
+    # resumed (a copy of the checkpoint resumes through the command below)
     command = tmp_path / "command"
     (command / "checkpoint").mkdir(parents=True)
     for file in stopped.iterdir():
@@ -65,9 +66,19 @@ def test_stopped_after_a_checkpoint_then_resumed_equals_the_uninterrupted_run(tm
     assert abs(resumed["end_s"] - END_S) < 1e-9  # MuJoCo's time, a sum of 0.2 ms steps
     assert resumed["cpu_s"] >= partial["cpu_s"]  # the legs' CPU times add up
 
+    # the command: stopped again 1 ms into its leg (exit 130, the figures so far in
+    # partial.json), then run on to the end by the same command
     file = tmp_path / "case.yaml"
     file.write_text(yaml.safe_dump(raw, sort_keys=False))
-    assert cs.main(["run", str(file), str(command), "--checkpoint-every-s", str(STOP_S),
-                    "--no-progress"]) == 0
+    args = ["run", str(file), str(command), "--checkpoint-every-s", "0.001", "--no-progress"]
+    monkeypatch.setattr(cs, "Checkpointer", StopAfterSave)
+    assert cs.main(args) == 130
+    monkeypatch.undo()
+    again = json.loads((command / "partial.json").read_text())
+    assert partial["end_s"] < again["end_s"] < END_S and not (command / "figures.json").exists()
+    assert cs.main(args) == 0
     written = json.loads((command / "figures.json").read_text())
     assert _figures(written) == _figures(clean)
+    assert written["cpu_s"] >= again["cpu_s"] >= partial["cpu_s"]
+    with pytest.raises(SystemExit):  # a finished run is not run again
+        cs.main(args)
