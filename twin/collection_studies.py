@@ -1106,19 +1106,19 @@ def run_command(args: argparse.Namespace) -> int:
     if not path.is_file() and not (SCENARIO_DIR / args.file).is_file():
         args.run_parser.error(f"argument FILE: no file {args.file!r} here or in {SCENARIO_DIR}")
     raw = load_raw(path if path.is_file() else SCENARIO_DIR / args.file)
-    with Progress(raw["twin"]["duration_s"], raw["name"], not args.no_progress) as progress:
-        try:
+    try:
+        with Progress(raw["twin"]["duration_s"], raw["name"], not args.no_progress) as progress:
             _, _, figures = run_tracked(raw, args.seed, args.out, progress,
                                         checkpoint_dir=args.out / "checkpoint",
                                         checkpoint_every_s=args.checkpoint_every_s)
-        except CaseInterrupted as exc:
-            atomic_write_json(args.out / "partial.json", exc.figures)
-            print(f"{exc}; figures so far in {args.out / 'partial.json'}; resume by running the "
-                  "same command again", file=sys.stderr)
-            return 130
+    except CaseInterrupted as exc:  # after the bar's last line
+        atomic_write_json(args.out / "partial.json", exc.figures)
+        print(f"{exc}; figures so far in {args.out / 'partial.json'}; resume by running the "
+              "same command again", file=sys.stderr)
+        return 130
     atomic_write_json(args.out / "figures.json", figures)
-    print(f"{raw['name']}: {figures['end_s']} s simulated, {figures['cpu_s']} CPU s; figures in "
-          f"{args.out / 'figures.json'}")
+    print(f"{raw['name']}: {figures['end_s']:.6g} s simulated, {figures['cpu_s']} CPU s; "
+          f"figures in {args.out / 'figures.json'}")
     return 0
 
 
