@@ -546,9 +546,10 @@ def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None,
     `then`: a scenario that continues this one (:func:`steady_scenario`: the same case with a
     later end), run on from this run's end state (``TwinRun.run``'s checkpoint protocol, in
     memory; the tracker carries its entered grains and history over); its results and figures
-    are under ``"then"`` (with a cup). Where `then` equals this scenario up to this end (the steady cases:
-    their freezing is inert before it), this is a fresh run of `then` (``TwinRun.run`` resumes
-    bit for bit); not compared with one on a full case. Not with `checkpoint_dir`."""
+    are under ``"then"`` (cases with a cup). Where `then` equals this scenario up to this end
+    (the steady cases: their freezing is inert before it), this is a fresh run of `then`
+    (``TwinRun.run`` resumes bit for bit); not compared with one on a full case. Not with
+    `checkpoint_dir`."""
     from twin.twin_config import TwinConfig
     from twin.twin_run import TwinRun
 
