@@ -82,3 +82,15 @@ def test_stopped_after_a_checkpoint_then_resumed_equals_the_uninterrupted_run(tm
     assert written["cpu_s"] >= again["cpu_s"] >= partial["cpu_s"]
     with pytest.raises(SystemExit):  # a finished run is not run again
         cs.main(args)
+
+
+def test_a_checkpoint_without_tracker_state_is_refused_in_one_line(tmp_path, capsys):
+    # A twin run checkpoint holds the simulation but not which grains entered the cup: resuming
+    # from it would count entries from the resume on only, so the command refuses it (exit 2,
+    # one line naming the file) instead of a KeyError traceback.
+    ck = cs.Checkpointer(tmp_path / "checkpoint", 1.0)
+    ck.save(0.01, 5, {"step_count": np.array(5)}, {})
+    assert cs.main(["run", CASE, str(tmp_path), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "checkpoint.npz" in err and "tracker" in err and "Traceback" not in err, err
+    assert len(err.splitlines()) == 1, err

@@ -73,6 +73,7 @@ from pathlib import Path
 import numpy as np
 
 from dem.beds import BedConfig
+from dem.errors import InputError
 from dem.schema import load
 from twin.checkpoint import Checkpointer, Interrupted
 from twin.cup_retention import CupCavity, cavity_of, cup_contents
@@ -597,6 +598,10 @@ class _TrackedCheckpointer:
     def load(self):
         saved = self.disk.load()
         if saved is not None:
+            if "tracker.entered" not in saved.arrays or "cpu_s" not in saved.meta:
+                raise InputError(str(self.disk.path), "a checkpoint without the grain tracker's "
+                                 "state (written by twin run, not by this command): the cup's "
+                                 "entered grains cannot be resumed; start OUT afresh")
             self.tracker.restore({k[len("tracker."):]: v for k, v in saved.arrays.items()
                                   if k.startswith("tracker.")}, int(saved.meta["step"]))
             self._cpu_before_s = float(saved.meta["cpu_s"])
@@ -1106,8 +1111,8 @@ def run_command(args: argparse.Namespace) -> int:
     path = Path(args.file)
     if not path.is_file() and not (SCENARIO_DIR / args.file).is_file():
         args.run_parser.error(f"argument FILE: no file {args.file!r} here or in {SCENARIO_DIR}")
-    raw = load_raw(path if path.is_file() else SCENARIO_DIR / args.file)
     try:
+        raw = load_raw(path if path.is_file() else SCENARIO_DIR / args.file)
         with Progress(raw["twin"]["duration_s"], raw["name"], not args.no_progress) as progress:
             _, _, figures = run_tracked(raw, args.seed, args.out, progress,
                                         checkpoint_dir=args.out / "checkpoint",
@@ -1117,6 +1122,9 @@ def run_command(args: argparse.Namespace) -> int:
         print(f"{exc}; figures so far in {args.out / 'partial.json'}; resume by running the "
               "same command again", file=sys.stderr)
         return 130
+    except InputError as exc:  # a bad scenario or a checkpoint of another command
+        print(f"{args.run_parser.prog}: error: {exc}", file=sys.stderr)
+        return 2
     atomic_write_json(args.out / "figures.json", figures)
     print(f"{raw['name']}: {figures['end_s']:.6g} s simulated, {figures['cpu_s']} CPU s; "
           f"figures in {args.out / 'figures.json'}")
@@ -1131,8 +1139,9 @@ def _seed_count(text: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m twin.collection_studies``: write the library's generated scenario files, or
-    ``report SIZE OUT [SEEDS] [STUDY ...] [--steady]`` (:func:`report`); bad arguments give a
+    """``python -m twin.collection_studies``: write the library's generated scenario files,
+    ``report SIZE OUT [SEEDS] [STUDY ...] [--steady]`` (:func:`report`) or ``run FILE OUT``
+    (:func:`run_command`); bad arguments give a
     one-line error naming the argument and what is allowed (exit 2)."""
     parser = argparse.ArgumentParser(prog="python -m twin.collection_studies",
                                      description="Generate the Dual-Rasp study scenarios "
