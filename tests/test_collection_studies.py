@@ -33,7 +33,7 @@ def test_generated_scenarios_are_up_to_date(tmp_path):
     written = cs.write_scenarios(tmp_path)
     # 2 collection + 5 retention + 2 free flow + 4 speed, 3 sizes; the steady cases: 2 ci
     # collections, 5 ci retention cups, the study plain and grid cups
-    assert len(written) == 13 * 3 + 2 + 5 + 2
+    assert len(written) == 13 * 3 + 2 + 5 + 3
     for path in written:
         committed = cs.SCENARIO_DIR / path.name
         assert committed.is_file(), f"{path.name} missing: run python -m twin.collection_studies"

@@ -343,7 +343,8 @@ GENERATED = {file_name(study, size, **case): (study, size, case)
 """Library files written by :func:`write_scenarios` -> (study, size, case)."""
 
 
-STEADY_END_S = {("ci", "1g"): 0.8, ("ci", "0p01g"): 5.0, ("study", "0p01g"): 6.0}
+STEADY_END_S = {("ci", "1g"): 0.8, ("ci", "0p01g"): 5.0, ("study", "1g"): 1.0,
+                ("study", "0p01g"): 6.0}
 """(size, gravity) -> end (s) of the cases run on until the cup is steady. ci (bed in its tray,
 seeds 0-2, unfrozen runs to 0.8 s and 8 s): the count in the cup is final from 0.38-0.42 s at
 1 g and 3.3-4.3 s at 1 % g, the retained set from 0.63-0.75 s and 5.9-7.7 s: at 1 % g the grains
@@ -351,14 +352,19 @@ in the cup roll for seconds before the rule retains them, so the 1 % g case ends
 is final and its contents bound what the cup keeps from above; docs/dual_rasp_studies.md.
 Study, 1 % g: the cutters stop at 1.0 s instead of 0.25 s at the same speed and gravity (the
 same flight times), so the ci count's 3.1-4.1 s after the stop become 4.1-5.1 s, and 6.0 s
-leaves the 0.5 s without an entry or exit the steadiness check asks for, plus 0.4 s."""
+leaves the 0.5 s without an entry or exit the steadiness check asks for, plus 0.4 s. Study, 1 g:
+the cutters stop at 0.50 s; run on from the 0.70 s study end (seed 0) the count in the cup is 85
+from 0.63 s and every one of them retained from 0.894 s, so 1.0 s leaves 0.1 s unchanged, the
+window of the 1 g ci check."""
 
 STEADY_CASES = ([("collection", "ci", case) for case in CASES["collection"]]
                 + [("retention", "ci", {"retention": r}) for r in RETENTIONS]
+                + [("collection", "study", CASES["collection"][0])]
                 + [("retention", "study", {"retention": r}) for r in ("none", "grid")])
 """(study, size, case) run on as steady cases: the ci collections (Earth vs Enceladus), the five
-ci retention cups (the retention gains, defined only at a steady cup) and the study-size plain
-and grid cups (their convergence)."""
+ci retention cups (the retention gains, defined only at a steady cup), the study-size 1 g
+collection and the study-size plain and grid cups at 1 % g (their convergence, and Earth vs
+Enceladus at study size)."""
 
 STEADY_FREEZE = {"tool_distance_m": 0.002, "interval_s": 0.001,
                  "awake_meshes": ["cutter_left", "cutter_right", "guide", "cup"]}
