@@ -4,8 +4,8 @@ The bed is read from ``bed_file`` (``position_m[N,3]``, ``radius_m[N]``, ``box_m
 ymin, ymax, zmin], e.g. a ``dem.beds`` cache file, so another engine can be timed on the same
 state) or, by default, is the settled benchmark bed of ``dem.beds.benchmark_bed_file`` when it is
 cached (``python -m dem.beds --particles 20000``), or k copies of the cached 20,000 bed side by
-side along x for k x 20,000 particles (a settled state of any size without an hour of settling
-per size). Particles are renumbered in cell order for memory locality (LIGGGHTS sorts its atoms
+side along x for k x 20,000 particles, every other one mirrored (``tile``: a settled state of any
+size without an hour of settling per size). Particles are renumbered in cell order for memory locality (LIGGGHTS sorts its atoms
 likewise). Without a cached bed the benchmark falls back to touching columns (square lattice, 6
 contacts per particle) sagging under gravity onto the floor, and says so in ``bed``. Timing
 covers stepping only, after a warm-up call that includes the JIT compilation (``warmup_s``).
@@ -73,7 +73,7 @@ def cell_order(position_m: np.ndarray, cell_m: float) -> np.ndarray:
 
 def settled_bed(n: int):
     """The cached settled benchmark bed of about `n` particles (``dem.beds.benchmark_bed_file``),
-    or `n` / 20,000 copies of the cached 20,000 bed side by side along x.
+    or `n` / 20,000 copies of the cached 20,000 bed side by side along x (``tile``).
 
     Returns:
         (position_m[N, 3], radius_m[N], box_m[5], label), or None if neither is cached.
@@ -87,12 +87,33 @@ def settled_bed(n: int):
     else:
         return None
     with np.load(file) as bed:
-        position, radius, box = bed["position_m"], bed["radius_m"], np.array(bed["box_m"])
-    length = box[1] - box[0]
-    position = np.concatenate([position + [k * length, 0.0, 0.0] for k in range(copies)])
-    box[1] = box[0] + copies * length
+        position, radius, box = tile(bed["position_m"], bed["radius_m"], bed["box_m"], copies)
     label = f"settled {file.name[:12]}" + (f" x {copies} along x" if copies > 1 else "")
-    return position, np.tile(radius, copies), box, label
+    return position, radius, box, label
+
+
+def tile(position_m, radius_m, box_m, copies: int):
+    """`copies` copies of a bed settled in the box side by side along x in one box, every other
+    copy mirrored in x, so that each seam has the same wall layer on both sides.
+
+    Plain copies (each a translate of the first) put a copy's +x wall layer against the next
+    one's -x layer: the grains that leaned on the two walls meet at random points, the seams
+    give way and the bed slumps (5 plain copies of the 20,000 bed: 4.4 -> 2.4 contacts per
+    particle within 500 steps, the inner copies 1.8, a third of the contacts sliding); the
+    mirrored seams hold it (4.38 -> 4.40 over 1000 steps, as the single bed's 4.43 -> 4.51), so
+    the larger bed is as settled as the tile.
+
+    Returns:
+        (position_m[copies N, 3], radius_m[copies N], box_m[5]).
+    """
+    position_m, box = np.asarray(position_m, dtype=np.float64), np.array(box_m, dtype=np.float64)
+    length = box[1] - box[0]
+    mirrored = position_m.copy()
+    mirrored[:, 0] = box[0] + box[1] - position_m[:, 0]
+    position = np.concatenate([(mirrored if k % 2 else position_m) + [k * length, 0.0, 0.0]
+                               for k in range(copies)])
+    box[1] = box[0] + copies * length
+    return position, np.tile(radius_m, copies), box
 
 
 def build(position_m, radius_m, box_m, dt_s: float = DT_S,

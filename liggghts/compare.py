@@ -157,15 +157,15 @@ def bed_both(n_particles: int, seed: int = 0) -> dict:
 
 
 def tile_bed(bed_file: Path, copies: int) -> Path:
-    """`copies` side-by-side copies of a settled bed along x in one box (a larger, near-settled
-    state for timing: 5 copies of the 20,000 bed give the 100,000 case)."""
+    """`copies` side-by-side copies of a settled bed along x in one box, every other one mirrored
+    (``dem.bench.tile``: a larger bed as settled as the copy, for timing: 5 copies of the 20,000
+    bed give the 100,000 case)."""
+    from dem.bench import tile
+
     with np.load(bed_file) as bed:
-        position, radius, box = bed["position_m"], bed["radius_m"], np.array(bed["box_m"])
-    length = box[1] - box[0]
-    tiled = np.concatenate([position + [k * length, 0.0, 0.0] for k in range(copies)])
-    box[1] = box[0] + copies * length
-    out = OUT / f"{bed_file.stem}_x{copies}.npz"
-    np.savez(out, position_m=tiled, radius_m=np.tile(radius, copies),
+        tiled, radius, box = tile(bed["position_m"], bed["radius_m"], bed["box_m"], copies)
+    out = OUT / f"{bed_file.stem}_m{copies}.npz"
+    np.savez(out, position_m=tiled, radius_m=radius,
              material=np.full(len(tiled), "particle"), box_m=box)
     return out
 
@@ -215,7 +215,8 @@ def main(argv=None) -> int:
     parser.add_argument("--np", type=int, default=1, dest="np_",
                         help="LIGGGHTS MPI ranks and our numba threads")
     parser.add_argument("--tile", type=int, default=1,
-                        help="bench on this many copies of the bed side by side along x")
+                        help="bench on this many copies of the bed side by side along x, every other "
+                             "one mirrored (dem.bench.tile)")
     args = parser.parse_args(argv)
     rows = []
     if args.case in ("cor", "all"):

@@ -148,3 +148,22 @@ def test_cache_key_changes_with_the_bed_the_physics_and_the_solver_code(monkeypa
     assert beds.cache_key(load(beds.BedConfig, SETTLE), beds.settling_physics(None)) == key
     monkeypatch.setattr(beds, "solver_source_hash", lambda: "edited contact law")
     assert beds.cache_key(config, physics) != key  # a bed of older code is never reused
+
+
+def test_tiled_benchmark_bed_mirrors_every_other_copy():
+    # dem.bench.tile: plain translated copies put a copy's +x wall layer against the next one's
+    # -x layer and the seams give way (the bed slumps); mirrored copies meet their own image at
+    # each seam, so the tiled bed stays as settled as the copy.
+    from dem import bench
+
+    rng = np.random.default_rng(0)
+    position = rng.uniform([-1.0, -1.0, 0.0], [1.0, 1.0, 2.0], size=(50, 3))
+    radius = rng.uniform(0.05, 0.1, 50)
+    tiled, radii, box = bench.tile(position, radius, [-1.0, 1.0, -1.0, 1.0, 0.0], 3)
+    assert box == pytest.approx([-1.0, 5.0, -1.0, 1.0, 0.0])
+    np.testing.assert_array_equal(radii, np.tile(radius, 3))
+    first, second, third = tiled[:50], tiled[50:100], tiled[100:]
+    np.testing.assert_array_equal(first, position)
+    np.testing.assert_allclose(second[:, 0], 2.0 - first[:, 0])  # the image across x = 1
+    np.testing.assert_array_equal(second[:, 1:], first[:, 1:])
+    np.testing.assert_allclose(third, first + [4.0, 0.0, 0.0])
