@@ -43,7 +43,7 @@ import math
 import numpy as np
 from numba import njit
 
-from dem.neighbours import _bin_particles, _bucket, _cell_key
+from dem.neighbours import bin_particles, bucket, cell_key
 from dem.schema import block, spec
 
 
@@ -204,7 +204,7 @@ def update_frozen(position_m, velocity_mps, angular_velocity_radps, radius_m, co
             candidate[i] = True
     # the candidates in the hashed cells of dem.neighbours (edge 2 r_max; the margin unused)
     cell = 2.0 * r_max
-    lo, _, ny, nz, mask, cell_start, cell_particles, cell_keys, cell_points = _bin_particles(
+    lo, _, ny, nz, mask, cell_start, cell_particles, cell_keys, cell_points = bin_particles(
         position_m, radius_m, np.zeros(n), candidate, cell)
     # each waker marks the candidates it could reach: they stay or become active
     reached = np.zeros(n, np.bool_)
@@ -222,8 +222,8 @@ def update_frozen(position_m, velocity_mps, angular_velocity_radps, radius_m, co
         for cx in range(first[0], last[0] + 1):
             for cy in range(first[1], last[1] + 1):
                 for cz in range(first[2], last[2] + 1):
-                    key = _cell_key(cx, cy, cz)
-                    b = _bucket(cx, cy, cz, ny, nz, mask)
+                    key = cell_key(cx, cy, cz)
+                    b = bucket(cx, cy, cz, ny, nz, mask)
                     for k in range(cell_start[b], cell_start[b + 1]):
                         if cell_keys[k] != key:
                             continue  # another cell in the same bucket

@@ -85,20 +85,20 @@ def _set_margins(velocity_mps, active, half_skin_m, lookahead_s, max_margin_m, m
 
 
 @njit(cache=True, inline="always")
-def _cell_key(cx, cy, cz):
+def cell_key(cx, cy, cz):
     """One int64 per cell; distinct for the cells of any cube less than 2**20 cells wide."""
     return cx * 4398046511104 + cy * 2097152 + cz
 
 
 @njit(cache=True, inline="always")
-def _bucket(cx, cy, cz, ny, nz, mask):
+def bucket(cx, cy, cz, ny, nz, mask):
     """Hash-table bucket of cell (cx, cy, cz): its index in a grid of ny × nz columns, wrapped
     (& mask), so that neighbouring cells of the bulk are neighbouring buckets."""
     return ((cx * ny + cy) * nz + cz) & mask
 
 
 @njit(cache=True)
-def _bin_particles(position_m, radius_m, margin_m, active, cell_m):
+def bin_particles(position_m, radius_m, margin_m, active, cell_m):
     """Counting sort of the active particles into the buckets of a hash table of cubic cells of
     edge `cell_m` (at least twice as many buckets as particles, so that grains thrown far from
     the bed cost no empty cells and never coarsen the cells).
@@ -106,7 +106,7 @@ def _bin_particles(position_m, radius_m, margin_m, active, cell_m):
     Returns:
         (lo[3], cell_m, ny, nz, mask, cell_start[buckets + 1], cell_particles[n_active],
         cell_keys[n_active], cell_points[n_active, 5]): cell (cx, cy, cz) = floor((x - lo) /
-        cell_m) is in bucket ``_bucket(cx, cy, cz, ny, nz, mask)``; ``cell_keys`` tells the
+        cell_m) is in bucket ``bucket(cx, cy, cz, ny, nz, mask)``; ``cell_keys`` tells the
         particles of colliding cells apart; ``cell_points`` holds x, y, z, radius and margin in
         bucket order, read front to back by the search.
     """
@@ -137,8 +137,8 @@ def _bin_particles(position_m, radius_m, margin_m, active, cell_m):
             cx = int((position_m[i, 0] - lo[0]) / cell_m)
             cy = int((position_m[i, 1] - lo[1]) / cell_m)
             cz = int((position_m[i, 2] - lo[2]) / cell_m)
-            key_of[i] = _cell_key(cx, cy, cz)
-            bucket_of[i] = _bucket(cx, cy, cz, ny, nz, mask)
+            key_of[i] = cell_key(cx, cy, cz)
+            bucket_of[i] = bucket(cx, cy, cz, ny, nz, mask)
             cell_start[bucket_of[i] + 1] += 1
     for b in range(buckets):
         cell_start[b + 1] += cell_start[b]
@@ -197,9 +197,9 @@ def _fill_rows(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, ny, n
             for ay in range(cy - 1, cy + 2):
                 # cells z - 1, z, z + 1 of a column are consecutive buckets: one scan (two
                 # where the table wraps between them), keys within 1 of the middle cell's
-                key = _cell_key(ax, ay, cz)
-                b0 = _bucket(ax, ay, cz - 1, ny, nz, mask)
-                b2 = _bucket(ax, ay, cz + 1, ny, nz, mask)
+                key = cell_key(ax, ay, cz)
+                b0 = bucket(ax, ay, cz - 1, ny, nz, mask)
+                b2 = bucket(ax, ay, cz + 1, ny, nz, mask)
                 for part in range(1 + (b0 > b2)):
                     first = cell_start[b0] if part == 0 else 0
                     last = cell_start[b2 + 1] if b0 <= b2 or part == 1 else cell_start[mask + 1]
@@ -245,8 +245,8 @@ def _fill_wide(position_m, radius_m, active, skin_m, margin_m, lo, cell_m, ny, n
         for ax in range(cx - k, cx + k + 1):
             for ay in range(cy - k, cy + k + 1):
                 for az in range(cz - k, cz + k + 1):
-                    key = _cell_key(ax, ay, az)
-                    b = _bucket(ax, ay, az, ny, nz, mask)
+                    key = cell_key(ax, ay, az)
+                    b = bucket(ax, ay, az, ny, nz, mask)
                     for idx in range(cell_start[b], cell_start[b + 1]):
                         j = cell_particles[idx]
                         if cell_keys[idx] != key or j == w or (j < w and margin_m[j] > half_skin_m):
@@ -445,7 +445,7 @@ class NeighbourList:
             self.margin_m[:] = 0.5 * self.skin_m
             self.margin2_m2[:] = self.margin_m**2
         while True:
-            grid = _bin_particles(position_m, radius_m, self.margin_m, active, self.cell_m)
+            grid = bin_particles(position_m, radius_m, self.margin_m, active, self.cell_m)
             if self.neighbours.shape[1] != self.capacity:
                 self.neighbours = np.empty((n, self.capacity), np.int32)
             _fill_rows(position_m, radius_m, active, self.skin_m, self.margin_m, *grid,
