@@ -5,10 +5,11 @@ ymin, ymax, zmin], e.g. a ``dem.beds`` cache file, so another engine can be time
 state) or, by default, is the settled benchmark bed of ``dem.beds.benchmark_bed_file`` when it is
 cached (``python -m dem.beds --particles 20000``), or k copies of the cached 20,000 bed side by
 side along x for k x 20,000 particles, every other one mirrored (``tile``: a settled state of any
-size without an hour of settling per size). Particles are renumbered in cell order for memory locality (LIGGGHTS sorts its atoms
-likewise). Without a cached bed the benchmark falls back to touching columns (square lattice, 6
-contacts per particle) sagging under gravity onto the floor, and says so in ``bed``. Timing
-covers stepping only, after a warm-up call that includes the JIT compilation (``warmup_s``).
+size without an hour of settling per size). Particles are renumbered in cell order for memory
+locality (LIGGGHTS sorts its atoms likewise). Without a cached bed the benchmark falls back to
+touching columns (square lattice, 6 contacts per particle) sagging under gravity onto the floor,
+and says so in ``bed``. Timing covers stepping only, after a warm-up call that includes the JIT
+compilation (``warmup_s``).
 """
 
 from __future__ import annotations

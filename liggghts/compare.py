@@ -215,8 +215,8 @@ def main(argv=None) -> int:
     parser.add_argument("--np", type=int, default=1, dest="np_",
                         help="LIGGGHTS MPI ranks and our numba threads")
     parser.add_argument("--tile", type=int, default=1,
-                        help="bench on this many copies of the bed side by side along x, every other "
-                             "one mirrored (dem.bench.tile)")
+                        help="bench on this many copies of the bed side by side along x, "
+                             "every other one mirrored (dem.bench.tile)")
     args = parser.parse_args(argv)
     rows = []
     if args.case in ("cor", "all"):
