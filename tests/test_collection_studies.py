@@ -32,8 +32,8 @@ def test_generated_scenarios_are_up_to_date(tmp_path):
     # The library files are the generator's output (python -m twin.collection_studies).
     written = cs.write_scenarios(tmp_path)
     # 2 collection + 5 retention + 2 free flow + 4 speed, 3 sizes; the steady cases: 2 ci
-    # collections, 5 ci retention cups, the study 1 g collection and the study plain and grid cups
-    assert len(written) == 13 * 3 + 2 + 5 + 3
+    # collections, 5 ci retention cups, the study 1 g collection and the 5 study retention cups
+    assert len(written) == 13 * 3 + 2 + 5 + 1 + 5
     for path in written:
         committed = cs.SCENARIO_DIR / path.name
         assert committed.is_file(), f"{path.name} missing: run python -m twin.collection_studies"

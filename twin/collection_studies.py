@@ -360,11 +360,11 @@ window of the 1 g ci check."""
 STEADY_CASES = ([("collection", "ci", case) for case in CASES["collection"]]
                 + [("retention", "ci", {"retention": r}) for r in RETENTIONS]
                 + [("collection", "study", CASES["collection"][0])]
-                + [("retention", "study", {"retention": r}) for r in ("none", "grid")])
+                + [("retention", "study", {"retention": r}) for r in RETENTIONS])
 """(study, size, case) run on as steady cases: the ci collections (Earth vs Enceladus), the five
 ci retention cups (the retention gains, defined only at a steady cup), the study-size 1 g
-collection and the study-size plain and grid cups at 1 % g (their convergence, and Earth vs
-Enceladus at study size)."""
+collection and the five study-size cups at 1 % g (their convergence, and Earth vs Enceladus at
+study size)."""
 
 STEADY_FREEZE = {"tool_distance_m": 0.002, "interval_s": 0.001,
                  "awake_meshes": ["cutter_left", "cutter_right", "guide", "cup"]}
