@@ -43,6 +43,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
+import uuid
 from pathlib import Path
 from typing import Literal
 
@@ -339,9 +341,16 @@ def make_bed(config: BedConfig | None = None, dem=None, seed: int | None = None,
     }
     if cached is not None:
         cached.parent.mkdir(parents=True, exist_ok=True)
-        partial = cached.with_name(cached.stem + ".partial.npz")
-        np.savez(partial, **bed)
-        partial.replace(cached)
+        # a partial file of this process's own (processes settling the same bed at once, test
+        # workers or pools, each write theirs) renamed in one step: a reader never meets half
+        # a file and the last rename leaves a whole bed (the same one: settling is seeded)
+        own = f"{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        partial = cached.with_name(f"{cached.stem}.{own}.partial.npz")
+        try:
+            np.savez(partial, **bed)
+            os.replace(partial, cached)
+        finally:
+            partial.unlink(missing_ok=True)
     return bed
 
 

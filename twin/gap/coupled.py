@@ -53,6 +53,7 @@ from typing import Callable
 import numpy as np
 
 from dem.errors import BlowUpError, InputError
+from twin.rundir import atomic_write_text
 
 SEEDS = 3
 """Bed seeds per twin prediction (the regress baseline's count)."""
@@ -225,8 +226,9 @@ def run_figures(raw: dict, seed: int) -> dict[str, float]:
     figures["total_particles"] = float(end["total"])
     figures["grain_mass_g"] = grain_mass_g(raw)
     _RUNS[key] = figures
-    CACHE_DIR.mkdir(parents=True, exist_ok=True)
-    file.write_text(json.dumps(figures))
+    # via a temporary file and os.replace: a test worker reading the same key meanwhile finds
+    # either no file or the whole one, never a half-written JSON
+    atomic_write_text(file, json.dumps(figures))
     return figures
 
 
