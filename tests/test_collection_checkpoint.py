@@ -11,10 +11,21 @@ import yaml
 from twin import collection_studies as cs
 
 CASE = "dual_rasp_collection_1g_10000rpm_ci.yaml"
-# 1 g, 10000 RPM: the first grain enters the cup at 0.046 s (seed 0), so a stop at 0.047 s
-# falls between entries (two in by then, three at the 0.050 s end)
-END_S, STOP_S = 0.050, 0.047
+# 1 g, 10000 RPM: the first grains enter the cup at 0.044-0.046 s (seed 0; the instant moves
+# between hosts by a sample, as their floating point differs), 6-11 are in by 0.060 s
+END_S = 0.060
 NOT_COMPARED = {"coupling_wall_time_s", "wall_time_s", "end_s", "cpu_s"}  # timings, legs
+
+
+def _stop_between_entries(cup_history: list) -> float:
+    """A stop instant with some but not all of the run's entries before it: 1 ms after the
+    first tracker sample (every 2 ms) that counts an entry, where the sample with the final count
+    comes two samples later or more, so the count at the stop is between the two."""
+    entered = [(row[0], row[2]) for row in cup_history]
+    first = next(t for t, count in entered if count >= 1)
+    last = next(t for t, count in entered if count == entered[-1][1])
+    assert last - first >= 0.004 - 1e-9, (first, last)  # else the entered set is not carried
+    return first + 0.001
 
 
 class StopAfterSave(cs.Checkpointer):
@@ -35,19 +46,19 @@ def test_stopped_after_a_checkpoint_then_resumed_equals_the_uninterrupted_run(tm
     raw = cs.scenario(CASE)
     raw["twin"]["duration_s"] = END_S
     _, clean_tracker, clean = cs.run_tracked(raw, seed=0)
-    assert clean["entered_particles"] >= 2  # else the test would not see the entered set carried
+    stop_s = _stop_between_entries(clean["cup_history"])
 
     monkeypatch.setattr(cs, "Checkpointer", StopAfterSave)
     stopped = tmp_path / "stopped" / "checkpoint"
     try:
-        cs.run_tracked(raw, 0, checkpoint_dir=stopped, checkpoint_every_s=STOP_S)
+        cs.run_tracked(raw, 0, checkpoint_dir=stopped, checkpoint_every_s=stop_s)
     except cs.CaseInterrupted as exc:
         partial = exc.figures
     else:
         raise AssertionError("the run was not stopped")
     monkeypatch.undo()
     # the partial figures: the state at the stop, its history the clean run's up to there
-    assert STOP_S < partial["end_s"] < END_S
+    assert stop_s < partial["end_s"] < END_S
     assert 1 <= partial["entered_particles"] < clean["entered_particles"]
     assert partial["cup_history"][:-1] == [
         row for row in clean["cup_history"] if row[0] <= partial["end_s"]]
@@ -58,7 +69,7 @@ def test_stopped_after_a_checkpoint_then_resumed_equals_the_uninterrupted_run(tm
     for file in stopped.iterdir():
         (command / "checkpoint" / file.name).write_bytes(file.read_bytes())
     _, tracker, resumed = cs.run_tracked(raw, 0, checkpoint_dir=stopped,
-                                         checkpoint_every_s=STOP_S)
+                                         checkpoint_every_s=stop_s)
     assert tracker.history == clean_tracker.history
     np.testing.assert_array_equal(tracker.entered, clean_tracker.entered)
     np.testing.assert_array_equal(tracker.retained, clean_tracker.retained)
