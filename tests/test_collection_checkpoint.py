@@ -12,7 +12,7 @@ from twin import collection_studies as cs
 
 CASE = "dual_rasp_collection_1g_10000rpm_ci.yaml"
 # 1 g, 10000 RPM: the first grains enter the cup at 0.044-0.046 s (seed 0; the instant moves
-# between hosts by a sample, as their floating point differs), 6-11 are in by 0.060 s
+# between hosts by a sample, as their floating point differs); 11 are in by 0.060 s on an AMD EPYC
 END_S = 0.060
 NOT_COMPARED = {"coupling_wall_time_s", "wall_time_s", "end_s", "cpu_s"}  # timings, legs
 
