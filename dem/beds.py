@@ -43,14 +43,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import uuid
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
 from numba import njit
 
+from dem.atomic import atomic_write
 from dem.errors import InputError
 from dem.schema import block, dump, spec
 
@@ -340,17 +339,9 @@ def make_bed(config: BedConfig | None = None, dem=None, seed: int | None = None,
         "settle_time_s": np.array(settle_time_s),
     }
     if cached is not None:
-        cached.parent.mkdir(parents=True, exist_ok=True)
-        # a partial file of this process's own (processes settling the same bed at once, test
-        # workers or pools, each write theirs) renamed in one step: a reader never meets half
-        # a file and the last rename leaves a whole bed (the same one: settling is seeded)
-        own = f"{os.getpid()}-{uuid.uuid4().hex[:8]}"
-        partial = cached.with_name(f"{cached.stem}.{own}.partial.npz")
-        try:
-            np.savez(partial, **bed)
-            os.replace(partial, cached)
-        finally:
-            partial.unlink(missing_ok=True)
+        # processes settling the same bed at once each write their own temporary file: the
+        # last rename leaves a whole bed (the same one: settling is seeded)
+        atomic_write(cached, lambda handle: np.savez(handle, **bed))
     return bed
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from pathlib import Path
 from typing import Callable
@@ -12,6 +11,7 @@ from typing import Callable
 import numpy as np
 
 from dem import status as codes
+from dem.atomic import atomic_write
 from dem.config import OutputConfig
 from dem.errors import InputError
 from dem.schema import load
@@ -87,11 +87,11 @@ def run_dem_scenario(raw_scenario: dict, out_dir: str | Path, seed: int = 0,
     wall_s = time.perf_counter() - started
     arrays = {"t_s": np.array(times), **{k: np.stack(v) for k, v in frames.items()},
               "material_names": np.array(sim.material_names)}
-    _atomic(out / "particles.npz", lambda f: np.savez_compressed(f, **arrays))
+    atomic_write(out / "particles.npz", lambda f: np.savez_compressed(f, **arrays))
     results = summary(sim, wall_s)
     results["name"] = raw_scenario.get("name", "")
     results["frames"] = len(times)
-    _atomic(out / "results.json", lambda f: f.write(json.dumps(results, indent=2).encode()))
+    atomic_write(out / "results.json", lambda f: f.write(json.dumps(results, indent=2).encode()))
     return results
 
 
@@ -113,11 +113,3 @@ def summary(sim: Simulation, wall_s: float) -> dict:
                         for name in sim.mesh_names for f, t in [sim.mesh_wrench(name)]},
         "wall_s": wall_s,
     }
-
-
-def _atomic(path: Path, write: Callable) -> None:
-    """Write to a temporary sibling, then ``os.replace`` so readers never see half a file."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as handle:
-        write(handle)
-    os.replace(tmp, path)

@@ -6,17 +6,17 @@ import datetime as _dt
 import io
 import json
 import logging
-import os
 import platform
 import subprocess
 import sys
-import tempfile
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
+
+from dem.atomic import atomic_write
 
 #: Packages whose versions every run records (distribution names).
 RECORDED_PACKAGES = ("mujoco", "numba", "numpy", "scipy", "rerun-sdk", "dask", "trimesh", "pyyaml")
@@ -31,23 +31,11 @@ RESULTS_NAME = "results.json"
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write `data` to `path` via a temporary file in the same folder and ``os.replace``.
+    """Write `data` to `path` through :func:`dem.atomic.atomic_write`.
 
     A reader never sees a half-written file: either the old content or the new one.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda handle: handle.write(data))
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
