@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import datetime as _dt
-import io
 import json
 import logging
 import platform
@@ -55,9 +54,7 @@ def atomic_write_yaml(path: str | Path, obj: Any) -> Path:
 
 def atomic_write_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:
     """Atomically write the named arrays as an uncompressed ``.npz``."""
-    buffer = io.BytesIO()
-    np.savez(buffer, **arrays)
-    return atomic_write_bytes(path, buffer.getvalue())
+    return atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
 
 def to_plain(obj: Any) -> Any:
