@@ -409,14 +409,25 @@ def _cavity_half_width(y: np.ndarray, a_in: float, b_in: float, t: float) -> np.
     return a_in * np.sqrt(np.clip(1 - q * q, 0.0, None))
 
 
-def _labyrinth(concept: int, a_in: float, b_in: float, height: float, t: float, h: float
-               ) -> list[trimesh.Trimesh]:
+def _labyrinth_top_tilt(concept: int) -> float:
+    """Upward tilt (rad) of labyrinth `concept`'s top barrier (``_labyrinth``)."""
+    return math.radians(45 if concept >= 2 else 0)
+
+
+def _labyrinth_bottom_lean(concept: int) -> float:
+    """Lean (rad) towards the flat wall of labyrinth `concept`'s bottom barrier (``_labyrinth``)."""
+    return math.radians(45 if concept == 3 else 0)
+
+
+def _labyrinth(concept: int, a_in: float, b_in: float, height: float, t: float,
+               top_length: float, bottom_length: float, h: float) -> list[trimesh.Trimesh]:
     """Barrier plates of labyrinth concepts 1-3 (§4.3.2, figures 4.47-4.53; proportions assumed).
 
     Cup side section (y from the flat wall, z up): a top barrier cantilevered from the flat wall at
-    z = 0.5 H, 0.35 b long (horizontal in concept 1, tilted 45 deg up in 2 and 3 to widen the
-    labyrinth inlet); a bottom barrier standing on the floor at y = 0.25 b, 0.35 H tall (upright in
-    1 and 2, leaning 45 deg towards the flat wall in 3 for a sharper trapping corner); in 2 and 3 a
+    z = 0.5 H, `top_length` long (horizontal in concept 1, tilted 45 deg up in 2 and 3 to widen the
+    labyrinth inlet); a bottom barrier standing on the floor at y = 0.25 b, `bottom_length` long
+    (upright in 1 and 2, leaning 45 deg towards the flat wall in 3 for a sharper trapping corner;
+    the cup's defaults 0.35 b and 0.35 H, see ``collection_cup``); in 2 and 3 a
     45 deg chamfer plate across the lower corner at the curved (apex) side, legs 0.3 H, which
     reflects particles towards the labyrinth. Each plate spans the cavity width at its height and
     reaches half a wall thickness into the walls it stands on.
@@ -433,10 +444,10 @@ def _labyrinth(concept: int, a_in: float, b_in: float, height: float, t: float, 
             lambda s: _cavity_half_width(origin[1] + s * direction[1], a_in, b_in, t) + t / 2, h)
         plates.append(_plate(polygon, t, origin, direction, x_axis, h))
 
-    tilt_top = math.radians(45 if concept >= 2 else 0)
-    add(np.array([0.0, t, 0.5 * height]), [0, math.cos(tilt_top), math.sin(tilt_top)], 0.35 * b_in)
-    lean = math.radians(45 if concept == 3 else 0)
-    add(np.array([0.0, t + 0.25 * b_in, t]), [0, -math.sin(lean), math.cos(lean)], 0.35 * height)
+    tilt_top = _labyrinth_top_tilt(concept)
+    add(np.array([0.0, t, 0.5 * height]), [0, math.cos(tilt_top), math.sin(tilt_top)], top_length)
+    lean = _labyrinth_bottom_lean(concept)
+    add(np.array([0.0, t + 0.25 * b_in, t]), [0, -math.sin(lean), math.cos(lean)], bottom_length)
     if concept >= 2:
         leg = 0.3 * height
         apex = t + b_in
@@ -466,16 +477,53 @@ def _grid(a_in: float, b_in: float, height: float, t: float, pitch: float, botto
     return plates
 
 
+def _check_labyrinth(where: str, concept: int, top_fraction: float, bottom_fraction: float,
+                     b_in: float, height: float, t: float) -> None:
+    """InputError unless the plates of ``_labyrinth`` with these length fractions fit the cup
+    apart: each fraction below 1, the top barrier's tip a wall thickness below the inlet, the
+    bottom barrier's tip a wall thickness below the top barrier's root (z = 0.5 H) and clear of
+    the flat wall."""
+    for key, fraction in (("labyrinth_top_length_fraction", top_fraction),
+                          ("labyrinth_bottom_length_fraction", bottom_fraction)):
+        if not fraction < 1.0:
+            raise InputError(f"{where}.{key}", f"must be below 1, got {fraction}")
+    tilt = _labyrinth_top_tilt(concept)
+    top_tip_z = 0.5 * height + top_fraction * b_in * math.sin(tilt)
+    if top_tip_z > height - t:
+        most = (0.5 * height - t) / math.sin(tilt) / b_in
+        raise InputError(f"{where}.labyrinth_top_length_fraction",
+                         f"{top_fraction} puts the top barrier's tip {top_tip_z:.6g} m high, "
+                         f"above the inlet less a wall ({height - t:.6g} m); at most "
+                         f"{most:.4g} for labyrinth{concept}")
+    lean = _labyrinth_bottom_lean(concept)
+    bottom_length = bottom_fraction * height
+    bottom_tip_z = t + bottom_length * math.cos(lean)
+    bottom_tip_y = t + 0.25 * b_in - bottom_length * math.sin(lean)
+    if bottom_tip_z > 0.5 * height - t or bottom_tip_y < 2 * t:
+        most = min((0.5 * height - 2 * t) / math.cos(lean),
+                   (0.25 * b_in - t) / math.sin(lean) if lean > 0 else math.inf) / height
+        raise InputError(f"{where}.labyrinth_bottom_length_fraction",
+                         f"{bottom_fraction} takes the bottom barrier's tip to within a wall of "
+                         f"the top barrier's root or of the flat wall; at most {most:.4g} for "
+                         f"labyrinth{concept}")
+
+
 def collection_cup(*, retention: str = "none", length_m: float = 0.061, width_m: float = 0.095,
                    height_m: float = 0.037, wall_thickness_m: float = 0.001,
                    grid_pitch_m: float = 0.015, grid_bottom_gap_m: float = 0.010,
+                   labyrinth_top_length_fraction: float = 0.35,
+                   labyrinth_bottom_length_fraction: float = 0.35,
                    element_size_m: float = 0.001) -> trimesh.Trimesh:
     """Collection cup: open right semi-elliptical cylinder (table 4.34) with retention features.
 
     Outer size: length (max) 61 mm from the flat wall to the apex of the semi-ellipse, width
     (max) 95 mm across the flat wall, height 37 mm; the open top face is the inlet (closed by the
     door or the guide). `retention`: "none", "labyrinth1".."labyrinth3" (barrier plates, see
-    ``_labyrinth``) or "grid" (concept 4, see ``_grid``).
+    ``_labyrinth``) or "grid" (concept 4, see ``_grid``). The dissertation gives no dimensions of
+    the labyrinth plates: their lengths are assumed, the top barrier's as
+    `labyrinth_top_length_fraction` of the cavity's depth b (flat wall to apex), the bottom
+    barrier's as `labyrinth_bottom_length_fraction` of the cup's height H; they are parameters
+    so that the studies can measure what the assumption does (docs/dual_rasp_studies.md).
 
     Frame: origin at the middle of the flat wall's lower outer edge; +x across the width, +y from
     the flat wall towards the apex, +z up from the outer bottom (z = 0) to the inlet (z = height).
@@ -497,8 +545,15 @@ def collection_cup(*, retention: str = "none", length_m: float = 0.061, width_m:
                          f"must be below a quarter of the smallest outer size, got {t} m")
     parts = [_cup_shell(width / 2, length, height, t, h)]
     a_in, b_in = width / 2 - t, length - 2 * t
+    top_fraction = _positive(where, "labyrinth_top_length_fraction",
+                             labyrinth_top_length_fraction)
+    bottom_fraction = _positive(where, "labyrinth_bottom_length_fraction",
+                                labyrinth_bottom_length_fraction)
     if retention.startswith("labyrinth"):
-        parts += _labyrinth(int(retention[-1]), a_in, b_in, height, t, h)
+        concept = int(retention[-1])
+        _check_labyrinth(where, concept, top_fraction, bottom_fraction, b_in, height, t)
+        parts += _labyrinth(concept, a_in, b_in, height, t, top_fraction * b_in,
+                            bottom_fraction * height, h)
     elif retention == "grid":
         pitch = _positive(where, "grid_pitch_m", grid_pitch_m)
         gap = _positive(where, "grid_bottom_gap_m", grid_bottom_gap_m)

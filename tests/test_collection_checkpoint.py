@@ -105,3 +105,25 @@ def test_a_checkpoint_without_tracker_state_is_refused_in_one_line(tmp_path, cap
     err = capsys.readouterr().err.strip()
     assert "checkpoint.npz" in err and "tracker" in err and "Traceback" not in err, err
     assert len(err.splitlines()) == 1, err
+
+
+def test_a_checkpoint_resumes_only_with_the_scenario_and_seed_it_was_started_with(tmp_path,
+                                                                                   capsys):
+    # A leg run with another --set or --seed would continue one case as another and mix their
+    # figures: the command refuses it in one line (exit 2) and names the recorded setup.
+    from twin.rundir import RunDir
+    from twin.scenario import load_raw
+
+    started = ["--set", "dem.pairs.1.restitution=0.5"]
+    cs._check_same_setup(RunDir(tmp_path), load_raw(cs.SCENARIO_DIR / CASE, started[1:]), 0)
+    assert yaml.safe_load((tmp_path / "scenario.yaml").read_text())["dem"]["pairs"][1][
+        "restitution"] == 0.5
+    cs.Checkpointer(tmp_path / "checkpoint", 1.0).save(0.01, 5, {"step_count": np.array(5)}, {})
+    for changed in (["--set", "dem.pairs.1.restitution=0.6"], [*started, "--seed", "1"], []):
+        assert cs.main(["run", CASE, str(tmp_path), "--no-progress", *changed]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "another scenario" in err and "Traceback" not in err, err
+        assert len(err.splitlines()) == 1, err
+    # the recorded setup passes, on to the checkpoint's own check (it has no tracker state)
+    assert cs.main(["run", CASE, str(tmp_path), "--no-progress", *started]) == 2
+    assert "tracker" in capsys.readouterr().err

@@ -47,6 +47,51 @@ def test_cup_variants_are_closed_and_inside_the_cup(retention):
     np.testing.assert_allclose(mesh.bounds, [[-0.0475, 0, 0], [0.0475, 0.061, 0.037]], atol=1e-9)
 
 
+def _labyrinth_plate_tops_m(**params) -> list[float]:
+    """Highest z (m) of each labyrinth plate of a labyrinth-3 cup, the shell left out."""
+    mesh = geometry.collection_cup(retention="labyrinth3", element_size_m=0.003, **params)
+    plates = sorted(mesh.split(only_watertight=False), key=lambda part: part.volume)[:-1]
+    return sorted(float(part.bounds[1, 2]) for part in plates)
+
+
+def test_labyrinth_plate_lengths_move_the_plate_tips_as_asked():
+    # Plates of _labyrinth, cup of table 4.34 (b = 59 mm cavity depth, H = 37 mm): the bottom
+    # barrier's tip (leaning 45 deg, t + 0.35 H cos 45 deg = 10.2 mm) is the lowest, the
+    # chamfer's top (t + 0.3 H = 12.1 mm) next, the top barrier's (tilted 45 deg up) highest.
+    # Lengthening a plate by d moves its tip up by d sin 45 deg (= d cos 45 deg); the plates'
+    # thickness adds the same to both lengths, so the shift is exact to rounding.
+    b, height = 0.061 - 0.002, 0.037
+    bottom, chamfer, top = _labyrinth_plate_tops_m()
+    _, _, longer_top = _labyrinth_plate_tops_m(labyrinth_top_length_fraction=0.40)
+    assert longer_top - top == pytest.approx(0.05 * b * math.sqrt(0.5), abs=1e-12)
+    shorter_bottom, chamfer_2, top_2 = _labyrinth_plate_tops_m(
+        labyrinth_bottom_length_fraction=0.30)
+    assert shorter_bottom - bottom == pytest.approx(-0.05 * height * math.sqrt(0.5), abs=1e-12)
+    assert (chamfer_2, top_2) == (chamfer, top)  # the other plates stay
+
+
+@pytest.mark.parametrize("retention, key, allowed, refused", [
+    # closed-form limits (collection_cup's _check_labyrinth), table 4.34 cup, t = 1 mm:
+    # top tip <= H - t: (H/2 - t) / (b sin 45 deg) = 0.4195 for concepts 2-3;
+    # bottom tip a wall below the top's root: (H/2 - 2 t) / H = 0.4459 upright (1-2);
+    # leaning (3) clear of the flat wall first: (b/4 - t) / (H sin 45 deg) = 0.5256
+    ("labyrinth3", "labyrinth_top_length_fraction", 0.419, 0.420),
+    ("labyrinth1", "labyrinth_top_length_fraction", 0.999, 1.0),
+    ("labyrinth2", "labyrinth_bottom_length_fraction", 0.445, 0.446),
+    ("labyrinth3", "labyrinth_bottom_length_fraction", 0.525, 0.526),
+    ("labyrinth3", "labyrinth_bottom_length_fraction", 0.001, 0.0),
+])
+def test_labyrinth_plates_are_refused_where_they_would_leave_the_cup(retention, key, allowed,
+                                                                     refused):
+    mesh = geometry.collection_cup(retention=retention, element_size_m=0.003, **{key: allowed})
+    assert_closed_outward(mesh)
+    assert mesh.body_count == {"labyrinth1": 3, "labyrinth2": 4, "labyrinth3": 4}[retention]
+    np.testing.assert_allclose(mesh.bounds, [[-0.0475, 0, 0], [0.0475, 0.061, 0.037]], atol=1e-9)
+    with pytest.raises(InputError) as err:
+        geometry.build("collection_cup", {"retention": retention, key: refused}, path="cup")
+    assert err.value.path == f"cup.{key}"
+
+
 def test_cutter_volume_matches_core_plus_teeth():
     params = dict(core_diameter_m=0.007, n_teeth=6, tooth_length_m=0.003, tooth_thickness_m=0.001)
     area = geometry.cutter_cross_section_area_m2(**params)
@@ -158,6 +203,11 @@ def test_scoop_size_and_volume():
         ("ellipsoidal_guide", {"polar_start_deg": 0}, "polar_start_deg"),
         ("collection_cup", {"retention": "labyrinth"}, "retention"),
         ("collection_cup", {"retention": "grid", "grid_bottom_gap_m": 0.05}, "grid_bottom_gap_m"),
+        ("collection_cup", {"retention": "labyrinth2", "labyrinth_top_length_fraction": "0.3"},
+         "labyrinth_top_length_fraction"),
+        ("collection_cup", {"retention": "labyrinth1",
+                            "labyrinth_bottom_length_fraction": float("nan")},
+         "labyrinth_bottom_length_fraction"),
         ("curved_scoop", {"element_size_m": 0}, "element_size_m"),
         ("curved_scoop", {"length_m": float("inf")}, "length_m"),
         ("cup_door", {"width_m": float("nan")}, "width_m"),

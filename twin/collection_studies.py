@@ -75,7 +75,7 @@ import numpy as np
 from dem.beds import BedConfig
 from dem.errors import InputError
 from dem.schema import load
-from twin.checkpoint import Checkpointer, Interrupted
+from twin.checkpoint import CHECKPOINT_FILE, Checkpointer, Interrupted
 from twin.cup_retention import CupCavity, cavity_of, cup_contents
 from twin.studies import SCENARIO_DIR, wall_plate, with_bed_seed
 
@@ -1085,12 +1085,16 @@ def write_scenarios(directory: Path = SCENARIO_DIR) -> list[Path]:
 
 # python -m twin.collection_studies [report SIZE OUT [SEEDS [STUDY..]] [--steady]]
 def add_run_command(commands) -> None:
-    """Add ``run FILE OUT [--seed S] [--checkpoint-every-s X] [--no-progress]``
-    (:func:`run_command`) to the subcommands `commands` (an ``argparse`` subparsers object)."""
+    """Add ``run FILE OUT [--seed S] [--set KEY=VALUE ...] [--checkpoint-every-s X]
+    [--no-progress]`` (:func:`run_command`) to the subcommands `commands` (an ``argparse``
+    subparsers object)."""
     p = commands.add_parser("run", help="run one library case, checkpointed and resumable")
     p.add_argument("file", help="library case (a file name in scenarios/) or a scenario path")
     p.add_argument("out", type=Path, help="run folder (resumed if it has a checkpoint)")
     p.add_argument("--seed", type=int, default=0, help="bed seed (default 0)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a field by its dotted path, as twin run's (repeatable), e.g. "
+                        "twin.coupling.bodies.3.params.labyrinth_top_length_fraction=0.3")
     p.add_argument("--checkpoint-every-s", type=float, default=0.1,
                    help="simulated seconds between checkpoints (default 0.1)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -1098,15 +1102,17 @@ def add_run_command(commands) -> None:
 
 
 def run_command(args: argparse.Namespace) -> int:
-    """``run``: library case FILE with the figures of :func:`run_case`, checkpointed in
-    ``OUT/checkpoint`` every X simulated seconds with the tracker's state (:func:`run_tracked`),
-    resumed from OUT's checkpoint if it has one; writes ``OUT/figures.json`` (results, cup or
-    flow figures, ``end_s``, ``cpu_s`` of every leg together). Ctrl-C: checkpoint, the figures
-    so far in ``OUT/partial.json``, exit 130. Returns the exit status."""
+    """``run``: library case FILE (after the ``--set`` overrides) with the figures of
+    :func:`run_case`, checkpointed in ``OUT/checkpoint`` every X simulated seconds with the
+    tracker's state (:func:`run_tracked`), resumed from OUT's checkpoint if it has one, and only
+    with the scenario and seed it was started with (``OUT/scenario.yaml``, ``OUT/run.json``);
+    writes ``OUT/figures.json`` (results, cup or flow figures, ``end_s``, ``cpu_s`` of every leg
+    together). Ctrl-C: checkpoint, the figures so far in ``OUT/partial.json``, exit 130. Returns
+    the exit status."""
     import sys
 
     from twin.progress import Progress
-    from twin.rundir import atomic_write_json
+    from twin.rundir import RunDir, atomic_write_json
     from twin.scenario import load_raw
 
     if not args.checkpoint_every_s > 0:
@@ -1118,7 +1124,8 @@ def run_command(args: argparse.Namespace) -> int:
     if not path.is_file() and not (SCENARIO_DIR / args.file).is_file():
         args.run_parser.error(f"argument FILE: no file {args.file!r} here or in {SCENARIO_DIR}")
     try:
-        raw = load_raw(path if path.is_file() else SCENARIO_DIR / args.file)
+        raw = load_raw(path if path.is_file() else SCENARIO_DIR / args.file, args.overrides)
+        _check_same_setup(RunDir(args.out), raw, args.seed)
         with Progress(raw["twin"]["duration_s"], raw["name"], not args.no_progress) as progress:
             _, _, figures = run_tracked(raw, args.seed, args.out, progress,
                                         checkpoint_dir=args.out / "checkpoint",
@@ -1135,6 +1142,26 @@ def run_command(args: argparse.Namespace) -> int:
     print(f"{raw['name']}: {figures['end_s']:.6g} s simulated, {figures['cpu_s']} CPU s; "
           f"figures in {args.out / 'figures.json'}")
     return 0
+
+
+def _check_same_setup(run_dir, raw: dict, seed: int) -> None:
+    """Record `raw` and `seed` in `run_dir` (``twin.rundir.RunDir``) on a fresh start; where it
+    holds a checkpoint, InputError unless they are the ones recorded there (a resumed leg must
+    continue the same case)."""
+    import yaml
+
+    if (run_dir.file("checkpoint") / CHECKPOINT_FILE).is_file() and (
+            run_dir.file("scenario.yaml").is_file()):
+        recorded, info = run_dir.read_setup()
+        # the scenario as YAML reads it back, so that a tuple and a list compare equal
+        if recorded != yaml.safe_load(yaml.safe_dump(raw)) or info.get("seed") != seed:
+            raise InputError("OUT", f"{run_dir.path} holds a checkpoint of another scenario, "
+                                    f"--set or --seed (recorded: seed {info.get('seed')} and "
+                                    f"{run_dir.file('scenario.yaml')}); resume it with those, "
+                                    "or choose another OUT")
+        return
+    run_dir.path.mkdir(parents=True, exist_ok=True)
+    run_dir.write_setup(raw, {"seed": seed})
 
 
 def _seed_count(text: str) -> int:
