@@ -1150,14 +1150,16 @@ def _check_same_setup(run_dir, raw: dict, seed: int) -> None:
     continue the same case)."""
     import yaml
 
+    from twin.rundir import SCENARIO_NAME
+
     if (run_dir.file("checkpoint") / CHECKPOINT_FILE).is_file() and (
-            run_dir.file("scenario.yaml").is_file()):
+            run_dir.file(SCENARIO_NAME).is_file()):
         recorded, info = run_dir.read_setup()
         # the scenario as YAML reads it back, so that a tuple and a list compare equal
         if recorded != yaml.safe_load(yaml.safe_dump(raw)) or info.get("seed") != seed:
             raise InputError("OUT", f"{run_dir.path} holds a checkpoint of another scenario, "
                                     f"--set or --seed (recorded: seed {info.get('seed')} and "
-                                    f"{run_dir.file('scenario.yaml')}); resume it with those, "
+                                    f"{run_dir.file(SCENARIO_NAME)}); resume it with those, "
                                     "or choose another OUT")
         return
     run_dir.path.mkdir(parents=True, exist_ok=True)
