@@ -132,15 +132,19 @@ def study_figures(name: str, seed: int, overrides: list[str] = ()) -> dict[str, 
 def run_points(points: list[tuple[str, int, list[str]]], jobs: int = 1,
                function=study_figures) -> list:
     """`function` (:func:`study_figures` or :func:`run_study`) of every (study, seed, overrides)
-    point, `jobs` at a time in separate processes, each with its share of the cores for numba."""
+    point, `jobs` at a time in separate processes, each with its share of the cores for numba.
+    The processes are spawned, not forked: a fork of a process whose numba kernels already ran on
+    the OpenMP threading layer is killed by GNU OpenMP ("fork() called from a process already
+    using GNU OpenMP")."""
     if jobs <= 1:
         return [function(*point) for point in points]
+    import multiprocessing
     import os
     from concurrent.futures import ProcessPoolExecutor
 
     threads = max(1, (os.cpu_count() or 1) // jobs)
-    with ProcessPoolExecutor(max_workers=jobs, initializer=_set_threads,
-                             initargs=(threads,)) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, initializer=_set_threads, initargs=(threads,),
+                             mp_context=multiprocessing.get_context("spawn")) as pool:
         return list(pool.map(function, *zip(*points)))
 
 
