@@ -8,8 +8,6 @@ then run on as their steady cases (``CI_STEADY``, resting grains frozen) for Ear
 """
 
 import math
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
 from functools import partial
 
 import numpy as np
@@ -25,10 +23,8 @@ from twin import regress
 def ci_runs():
     # the 1 g and the 1 % g plain-cup runs then run on as their steady cases (under "then")
     names = list(cs.CI_STUDIES)
-    # spawned, as in regress.run_points: a fork after numba's OpenMP layer ran is killed
-    spawn = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=2, mp_context=spawn) as pool:
-        return dict(zip(names, pool.map(partial(cs.run_ci_study, steady=True), names)))
+    points = [(name, 0, []) for name in names]
+    return dict(zip(names, regress.run_points(points, 2, partial(cs.run_ci_study, steady=True))))
 
 
 def test_generated_scenarios_are_up_to_date(tmp_path):
