@@ -419,6 +419,12 @@ def _labyrinth_bottom_lean(concept: int) -> float:
     return math.radians(45 if concept == 3 else 0)
 
 
+def _labyrinth_roots(b_in: float, height: float, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """(y, z) of the roots of ``_labyrinth``'s barriers: the top one on the flat wall's inner face
+    at half the cup height, the bottom one on the floor a quarter of the cavity depth b out."""
+    return np.array([t, 0.5 * height]), np.array([t + 0.25 * b_in, t])
+
+
 def _labyrinth(concept: int, a_in: float, b_in: float, height: float, t: float,
                top_length: float, bottom_length: float, h: float) -> list[trimesh.Trimesh]:
     """Barrier plates of labyrinth concepts 1-3 (§4.3.2, figures 4.47-4.53; proportions assumed).
@@ -444,10 +450,11 @@ def _labyrinth(concept: int, a_in: float, b_in: float, height: float, t: float,
             lambda s: _cavity_half_width(origin[1] + s * direction[1], a_in, b_in, t) + t / 2, h)
         plates.append(_plate(polygon, t, origin, direction, x_axis, h))
 
+    top_root, bottom_root = _labyrinth_roots(b_in, height, t)
     tilt_top = _labyrinth_top_tilt(concept)
-    add(np.array([0.0, t, 0.5 * height]), [0, math.cos(tilt_top), math.sin(tilt_top)], top_length)
+    add(np.array([0.0, *top_root]), [0, math.cos(tilt_top), math.sin(tilt_top)], top_length)
     lean = _labyrinth_bottom_lean(concept)
-    add(np.array([0.0, t + 0.25 * b_in, t]), [0, -math.sin(lean), math.cos(lean)], bottom_length)
+    add(np.array([0.0, *bottom_root]), [0, -math.sin(lean), math.cos(lean)], bottom_length)
     if concept >= 2:
         leg = 0.3 * height
         apex = t + b_in
@@ -481,27 +488,28 @@ def _check_labyrinth(where: str, concept: int, top_fraction: float, bottom_fract
                      b_in: float, height: float, t: float) -> None:
     """InputError unless the plates of ``_labyrinth`` with these length fractions fit the cup
     apart: each fraction below 1, the top barrier's tip a wall thickness below the inlet, the
-    bottom barrier's tip a wall thickness below the top barrier's root (z = 0.5 H) and clear of
-    the flat wall."""
+    bottom barrier's tip a wall thickness below the top barrier's root and clear of the flat wall
+    (roots from ``_labyrinth_roots``)."""
     for key, fraction in (("labyrinth_top_length_fraction", top_fraction),
                           ("labyrinth_bottom_length_fraction", bottom_fraction)):
         if not fraction < 1.0:
             raise InputError(f"{where}.{key}", f"must be below 1, got {fraction}")
+    (_, top_root_z), (bottom_root_y, bottom_root_z) = _labyrinth_roots(b_in, height, t)
     tilt = _labyrinth_top_tilt(concept)
-    top_tip_z = 0.5 * height + top_fraction * b_in * math.sin(tilt)
+    top_tip_z = top_root_z + top_fraction * b_in * math.sin(tilt)
     if top_tip_z > height - t:
-        most = (0.5 * height - t) / math.sin(tilt) / b_in
+        most = (height - t - top_root_z) / math.sin(tilt) / b_in
         raise InputError(f"{where}.labyrinth_top_length_fraction",
                          f"{top_fraction} puts the top barrier's tip {top_tip_z:.6g} m high, "
                          f"above the inlet less a wall ({height - t:.6g} m); at most "
                          f"{most:.4g} for labyrinth{concept}")
     lean = _labyrinth_bottom_lean(concept)
     bottom_length = bottom_fraction * height
-    bottom_tip_z = t + bottom_length * math.cos(lean)
-    bottom_tip_y = t + 0.25 * b_in - bottom_length * math.sin(lean)
-    if bottom_tip_z > 0.5 * height - t or bottom_tip_y < 2 * t:
-        most = min((0.5 * height - 2 * t) / math.cos(lean),
-                   (0.25 * b_in - t) / math.sin(lean) if lean > 0 else math.inf) / height
+    bottom_tip_z = bottom_root_z + bottom_length * math.cos(lean)
+    bottom_tip_y = bottom_root_y - bottom_length * math.sin(lean)
+    if bottom_tip_z > top_root_z - t or bottom_tip_y < 2 * t:
+        most = min((top_root_z - t - bottom_root_z) / math.cos(lean),
+                   (bottom_root_y - 2 * t) / math.sin(lean) if lean > 0 else math.inf) / height
         raise InputError(f"{where}.labyrinth_bottom_length_fraction",
                          f"{bottom_fraction} takes the bottom barrier's tip to within a wall of "
                          f"the top barrier's root or of the flat wall; at most {most:.4g} for "
