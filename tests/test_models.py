@@ -302,6 +302,45 @@ def test_tool_masses_come_from_the_geometry():
         assert model.body(body).mass[0] == pytest.approx(2700 * volume, rel=1e-5)
 
 
+def test_coupled_shape_parameters_reach_the_mjcf_mesh():
+    # One shape for MuJoCo and DEM: a --set on the cup's plate length rebuilds the MJCF cup mesh
+    # (mass = density x volume of the reshaped part) and leaves an unchanged scenario's model
+    # exactly the committed file's.
+    from twin.scenario import load_raw, validate
+    from twin.twin_run import build_model
+
+    name = "dual_rasp_retention_labyrinth3_ci_steady"
+    key = "twin.coupling.bodies.3.params.labyrinth_top_length_fraction"
+    default = validate(load_raw(name)).blocks["twin"]
+    varied = validate(load_raw(name, [f"{key}=0.25"])).blocks["twin"]
+    assert varied.coupling.bodies[3].body == "cup_link"
+    committed = mujoco.MjModel.from_xml_path(str(MODELS / "dual_rasp_arm" /
+                                                 "scene_labyrinth3.xml"))
+    unchanged = build_model(default.model, bodies=default.coupling.bodies)
+    assert unchanged.body("cup_link").mass[0] == committed.body("cup_link").mass[0]
+    reshaped = build_model(varied.model, bodies=varied.coupling.bodies)
+    part, params = model_builders.ASSETS["dual_rasp_arm/assets/collection_cup_labyrinth3.stl"]
+    volume = model_builders.geometry.build(
+        part, {**params, "labyrinth_top_length_fraction": 0.25}).volume
+    mass = reshaped.body("cup_link").mass[0]
+    assert mass == pytest.approx(2700 * volume, rel=1e-5)  # float32 vertices, as above
+    # a 5.9 mm shorter tilted plate: a few % of the cup's mass, far beyond the 1e-5
+    assert abs(mass / committed.body("cup_link").mass[0] - 1) > 0.01
+
+
+def test_coupled_meshes_shared_with_other_parameters_are_refused():
+    from twin.scenario import load_raw, validate
+    from twin.twin_run import build_model
+
+    raw = load_raw("dual_rasp_retention_labyrinth3_ci_steady")
+    bodies = raw["twin"]["coupling"]["bodies"]
+    assert [b["body"] for b in bodies[:2]] == ["cutter_left_link", "cutter_right_link"]
+    bodies[0]["params"] = {"n_teeth": 4}  # both cutters' geoms use one MJCF mesh
+    twin = validate(raw).blocks["twin"]
+    with pytest.raises(InputError, match="shared with another coupled body"):
+        build_model(twin.model, bodies=twin.coupling.bodies)
+
+
 @pytest.mark.parametrize("legs", [3, 4])
 def test_footpads_sit_where_mistral_puts_them(legs):
     params = dict(body_side_m=1.2, leg_projection_m=0.7, footpad_diameter_m=0.4)

@@ -46,6 +46,51 @@ def stl_bytes(part: str, params: dict) -> bytes:
     return geometry.build(part, params).export(file_type="stl")
 
 
+def reshape_coupled_meshes(spec: mujoco.MjSpec, model_file: Path, bodies) -> list[str]:
+    """Give the MJCF meshes of coupled bodies the shape the DEM collides with; their names.
+
+    A committed asset (``ASSETS``) is built with the dissertation's defaults; a coupled body
+    (``twin.coupling.bodies``: ``body``, ``part``, ``params``) may set other shape parameters,
+    e.g. a cup's labyrinth plate lengths. Each mesh of that body's geoms that is an asset of the
+    same part is rebuilt in `spec` with the body's parameters and the asset's element size, so
+    the arm's masses, inertias and the recording carry the DEM's shape. Meshes whose parameters
+    equal the asset's are left as they are.
+    """
+    mesh_dir = (Path(model_file).resolve().parent / spec.meshdir).resolve()
+    asset_of = {}  # mesh name -> (part, params) of the ASSETS file it loads
+    for mesh in spec.meshes:
+        path = (mesh_dir / mesh.file).resolve()
+        if mesh.file and path.is_relative_to(MODELS_DIR):
+            asset_of[mesh.name] = ASSETS.get(path.relative_to(MODELS_DIR).as_posix())
+    wanted_by_mesh: dict[str, dict] = {}
+    reshaped = []
+    for i, body in enumerate(bodies):
+        spec_body = None if body.part is None else spec.body(body.body)
+        if spec_body is None:
+            continue
+        for geom in spec_body.geoms:
+            if geom.type != mujoco.mjtGeom.mjGEOM_MESH:
+                continue
+            mesh = spec.mesh(geom.meshname)
+            part, params = asset_of.get(mesh.name) or (None, None)
+            if part != body.part:
+                continue
+            shape = {k: v for k, v in body.params.items() if k != "element_size_m"}
+            wanted = {**params, **shape}
+            here = f"twin.coupling.bodies.{i}.params"
+            if wanted_by_mesh.setdefault(mesh.name, wanted) != wanted:
+                raise InputError(here, f"MJCF mesh {mesh.name!r} is shared with another coupled "
+                                 "body of other parameters; give the bodies their own meshes")
+            if wanted == params or mesh.name in reshaped:
+                continue
+            built = geometry.build(part, wanted, here)
+            mesh.file = ""
+            mesh.uservert = built.vertices.ravel()
+            mesh.userface = built.faces.ravel()
+            reshaped.append(mesh.name)
+    return reshaped
+
+
 def _fmt(values) -> str:
     return " ".join(f"{float(v):.9g}" for v in np.atleast_1d(values))
 

@@ -141,12 +141,13 @@ def twin_outputs(run_dir: RunDir, scenario: Scenario, results: dict) -> None:
     series = run_dir.file(TIMESERIES_FILE)
     if not series.is_file() or run_dir.file(RECORDING_FILE).exists():
         return
-    model = build_model(scenario.blocks["twin"].model)
+    twin = scenario.blocks["twin"]
+    model = build_model(twin.model, bodies=twin.coupling.bodies)
     with np.load(series) as data:
         arrays = {k: data[k] for k in data.files}
     with Recorder(run_dir.file(RECORDING_FILE), model, application_id=f"twin-{scenario.name}",
                   plot_groups=key_plot_groups(arrays)) as rec:
-        bodies = {b.mesh: b.body for b in scenario.blocks["twin"].coupling.bodies}
+        bodies = {b.mesh: b.body for b in twin.coupling.bodies}
         frames = record_timeseries(rec, arrays, results.get("phases"), tool_bodies=bodies)
         if run_dir.file(PARTICLES_FILE).is_file():
             log_particle_file(rec, run_dir.file(PARTICLES_FILE))

@@ -33,6 +33,7 @@ import numpy as np
 from dem.errors import InputError
 from dem.schema import load
 from dem.status import IN_REGION, NAMES as STATUS_NAMES
+from twin import model_builders
 from twin.coupling import Coupler, ServoDrive
 from twin.cup_retention import retained_mass_kg
 from twin.disturbances import DisturbanceModel
@@ -47,8 +48,12 @@ REPO_DIR = Path(__file__).resolve().parents[1]
 """Relative model files are also looked up here (``models/...``)."""
 
 
-def build_model(config, path: str = "twin.model") -> mujoco.MjModel:
-    """The MuJoCo model of a ``model:`` block (builder function or MJCF file)."""
+def build_model(config, path: str = "twin.model", bodies=()) -> mujoco.MjModel:
+    """The MuJoCo model of a ``model:`` block (builder function or MJCF file).
+
+    An MJCF file's meshes of the coupled `bodies` (``twin.coupling.bodies``) take those bodies'
+    shape parameters (``model_builders.reshape_coupled_meshes``): one shape for MuJoCo and DEM.
+    """
     if (config.builder is None) == (config.file is None):
         raise InputError(path, "give exactly one of builder, file")
     if config.file is not None:
@@ -58,11 +63,10 @@ def build_model(config, path: str = "twin.model") -> mujoco.MjModel:
         if not file.is_file():
             raise InputError(f"{path}.file", f"{config.file}: no such MJCF file (relative paths: "
                              f"from the working directory or {REPO_DIR})")
+        spec = mujoco.MjSpec.from_file(str(file))
+        if model_builders.reshape_coupled_meshes(spec, file, bodies):
+            return spec.compile()
         return mujoco.MjModel.from_xml_path(str(file))
-    try:
-        from twin import model_builders
-    except ModuleNotFoundError as exc:
-        raise InputError(f"{path}.builder", f"twin.model_builders is missing ({exc})") from None
     builder = getattr(model_builders, config.builder, None)
     if not callable(builder):
         names = [n for n in dir(model_builders) if not n.startswith("_")
@@ -87,7 +91,7 @@ class TwinRun:
 
     def __init__(self, config: TwinConfig, raw_dem: dict | None, seed: int = 0):
         self.config = config
-        self.model = build_model(config.model)
+        self.model = build_model(config.model, bodies=config.coupling.bodies)
         self.data = mujoco.MjData(self.model)
         if config.model.keyframe is not None:
             key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, config.model.keyframe)
