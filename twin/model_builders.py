@@ -46,8 +46,8 @@ def stl_bytes(part: str, params: dict) -> bytes:
     return geometry.build(part, params).export(file_type="stl")
 
 
-def reshape_coupled_meshes(spec: mujoco.MjSpec, model_file: Path, bodies) -> list[str]:
-    """Give the MJCF meshes of coupled bodies the shape the DEM collides with; their names.
+def reshape_coupled_meshes(spec: mujoco.MjSpec, model_file: Path, bodies) -> None:
+    """Give the MJCF meshes of coupled bodies the shape the DEM collides with.
 
     A committed asset (``ASSETS``) is built with the dissertation's defaults; a coupled body
     (``twin.coupling.bodies``: ``body``, ``part``, ``params``) may set other shape parameters,
@@ -63,7 +63,7 @@ def reshape_coupled_meshes(spec: mujoco.MjSpec, model_file: Path, bodies) -> lis
         if mesh.file and path.is_relative_to(MODELS_DIR):
             asset_of[mesh.name] = ASSETS.get(path.relative_to(MODELS_DIR).as_posix())
     wanted_by_mesh: dict[str, dict] = {}
-    reshaped = []
+    reshaped = set()
     for i, body in enumerate(bodies):
         spec_body = None if body.part is None else spec.body(body.body)
         if spec_body is None:
@@ -87,8 +87,7 @@ def reshape_coupled_meshes(spec: mujoco.MjSpec, model_file: Path, bodies) -> lis
             mesh.file = ""
             mesh.uservert = built.vertices.ravel()
             mesh.userface = built.faces.ravel()
-            reshaped.append(mesh.name)
-    return reshaped
+            reshaped.add(mesh.name)
 
 
 def _fmt(values) -> str:

@@ -64,9 +64,8 @@ def build_model(config, path: str = "twin.model", bodies=()) -> mujoco.MjModel:
             raise InputError(f"{path}.file", f"{config.file}: no such MJCF file (relative paths: "
                              f"from the working directory or {REPO_DIR})")
         spec = mujoco.MjSpec.from_file(str(file))
-        if model_builders.reshape_coupled_meshes(spec, file, bodies):
-            return spec.compile()
-        return mujoco.MjModel.from_xml_path(str(file))
+        model_builders.reshape_coupled_meshes(spec, file, bodies)
+        return spec.compile()
     builder = getattr(model_builders, config.builder, None)
     if not callable(builder):
         names = [n for n in dir(model_builders) if not n.startswith("_")
