@@ -181,6 +181,25 @@ def test_grid_cup_holds_more_than_the_plain_cup_at_enceladus_gravity(ci_runs):
         assert run["retained_pct"] <= run["held_pct"]
 
 
+def test_the_cup_entries_are_the_tracked_first_entries(ci_runs):
+    # cup_entries lists each entered grain once, at the check that first found it inside: the
+    # entries up to each 2 ms check are that check's entered count, and the retained entries
+    # are the collected of the entered (retained %), in every run with a cup and its run-on.
+    runs = [r for run in ci_runs.values() for r in (run, run.get("then")) if r and
+            "cup_entries" in r]
+    assert len(runs) == 5  # 1 g, the plain and grid cups at 1 % g, and two run-ons
+    for run in runs:
+        entries, history = run["cup_entries"], np.array(run["cup_history"])
+        times = np.array(entries["time_s"])
+        assert len(set(entries["grain"])) == len(times) == run["entered_particles"] > 0
+        assert np.all(np.diff(times) >= 0) and set(times) <= set(history[:, 0])
+        np.testing.assert_array_equal(np.searchsorted(times, history[:, 0], side="right"),
+                                      history[:, 2])
+        kept = round(run["retained_pct"] * run["entered_particles"] / 100)
+        assert sum(entries["retained"]) == kept
+        assert min(entries["speed_mps"]) > 0.0  # a grain comes in moving
+
+
 def test_at_earth_gravity_the_plain_cup_keeps_few_of_the_grains_that_enter(ci_runs):
     # Measured (docs/dual_rasp_studies.md). On the unwalled bed (sessions 4-5, seed 0) the
     # guide delivered 55 grains into the plain cup at 1 g, at 3.4-7.0 m/s; each left 15-50 ms

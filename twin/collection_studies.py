@@ -43,6 +43,9 @@ Measured per grain (:class:`GrainTracker`, every :data:`TRACK_EVERY` MuJoCo step
   ci ends nearly every grain in the cup is still in transit (bed seeds 0-2, the bed in its
   tray: 1 g retains 1 / 0 / 1 of 18 / 13 / 16, 1 % g none of 39 / 49 / 54), so the ci
   collection is a lower bound of what the cup keeps (docs/dual_rasp_studies.md);
+* *entries* (``cup_entries`` of the figures): each entered grain's first instant inside and its
+  speed relative to the cup then, and whether it is collected, so a cup's retention can be
+  read by when and how fast its grains came;
 * accounting at the end: every grain is exactly one of collected, in flight (mobilised, no
   contact, not in the cup; or in transit in the cup), lost (left the domain, or mobilised and
   resting outside the cup) or in bed (never mobilised; a loose 1 % g bed has contact-free grains
@@ -427,7 +430,9 @@ class GrainTracker:
     """Wraps ``Coupler.step`` of a ``TwinRun`` to update, every :data:`TRACK_EVERY` MuJoCo
     steps, each grain's highest centre (``TwinRun.track_heights``) and, with a cup, which
     grains are inside its cavity (``inside`` now, ``entered`` at any check) and which of those
-    cannot leave it (``retained`` now, ``twin.cup_retention.cup_contents``)."""
+    cannot leave it (``retained`` now, ``twin.cup_retention.cup_contents``); for each entered
+    grain, the instant of the first check that found it inside (``entry_time_s``, s) and its
+    speed relative to the cup then (``entry_speed_mps``; both 0 for the grains never in)."""
 
     def __init__(self, run):
         self.run = run
@@ -436,6 +441,8 @@ class GrainTracker:
         self.entered = np.zeros(state.n, bool)
         self.inside = np.zeros(state.n, bool)
         self.retained = np.zeros(state.n, bool)
+        self.entry_time_s = np.zeros(state.n)
+        self.entry_speed_mps = np.zeros(state.n)
         self.history: list[tuple[float, int, int, int]] = []  # (t, inside, entered, retained)
         self.steps = 0  # MuJoCo steps so far
         self._step = run.coupler.step
@@ -453,10 +460,13 @@ class GrainTracker:
         self.run.track_heights()
         if self.cavity is None:
             return
-        self.inside, self.retained = cup_contents(self.run, "cup", self.cavity)
+        self.inside, self.retained, speed_mps = cup_contents(self.run, "cup", self.cavity)
+        time_s = round(float(self.run.data.time), 6)
+        new = self.inside & ~self.entered
+        self.entry_time_s[new], self.entry_speed_mps[new] = time_s, speed_mps[new]
         self.entered |= self.inside
-        self.history.append((round(float(self.run.data.time), 6), int(self.inside.sum()),
-                             int(self.entered.sum()), int(self.retained.sum())))
+        self.history.append((time_s, int(self.inside.sum()), int(self.entered.sum()),
+                             int(self.retained.sum())))
 
     def mobilised(self) -> np.ndarray:
         """Grains thrown: their centre rose more than a diameter above the initial bed top
@@ -466,12 +476,15 @@ class GrainTracker:
     def state(self) -> dict[str, np.ndarray]:
         """The tracked quantities as named arrays (stored with a checkpoint)."""
         return {"entered": self.entered, "inside": self.inside, "retained": self.retained,
+                "entry_time_s": self.entry_time_s, "entry_speed_mps": self.entry_speed_mps,
                 "history": np.array(self.history, float).reshape(-1, 4)}
 
     def restore(self, arrays: dict[str, np.ndarray], steps: int) -> None:
         """Return to a :meth:`state` taken after `steps` MuJoCo steps."""
         self.entered[:], self.inside, self.retained = (
             arrays["entered"], arrays["inside"].copy(), arrays["retained"].copy())
+        self.entry_time_s[:], self.entry_speed_mps[:] = (arrays["entry_time_s"],
+                                                         arrays["entry_speed_mps"])
         self.history = [(float(t), int(a), int(b), int(c)) for t, a, b, c in arrays["history"]]
         self.steps = steps
 
@@ -570,6 +583,8 @@ def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None,
         later = TwinRun(load(TwinConfig, then["twin"], "twin"), then["dem"], seed=seed)
         carried = GrainTracker(later)
         carried.entered[:] = tracker.entered
+        carried.entry_time_s[:], carried.entry_speed_mps[:] = (tracker.entry_time_s,
+                                                               tracker.entry_speed_mps)
         # the checks made while running: the last row is the end's, from the figures' update
         carried.history = tracker.history[:-1]
         carried.steps = tracker.steps
@@ -604,9 +619,10 @@ class _TrackedCheckpointer:
     def load(self):
         saved = self.disk.load()
         if saved is not None:
-            if "tracker.entered" not in saved.arrays or "cpu_s" not in saved.meta:
+            if "tracker.entry_time_s" not in saved.arrays or "cpu_s" not in saved.meta:
                 raise InputError(str(self.disk.path), "a checkpoint without the grain tracker's "
-                                 "state (written by twin run, not by this command): the cup's "
+                                 "state (written by twin run, or by a version of this "
+                                 "command without entry times): the cup's "
                                  "entered grains cannot be resumed; start OUT afresh")
             self.tracker.restore({k[len("tracker."):]: v for k, v in saved.arrays.items()
                                   if k.startswith("tracker.")}, int(saved.meta["step"]))
@@ -636,7 +652,20 @@ def cup_figures(run, tracker: GrainTracker, raw: dict) -> dict:
         "retained_pct": round(100.0 * kept / max(entered, 1), 4),
         "held_pct": round(100.0 * held / max(entered, 1), 4),
         "cup_history": tracker.history,
+        "cup_entries": cup_entries(tracker),
     }
+
+
+def cup_entries(tracker: GrainTracker) -> dict[str, list]:
+    """Each entered grain, in order of entry: its index (``grain``), the instant of its first
+    check inside the cup (``time_s``), its speed relative to the cup then (``speed_mps``) and
+    whether it is collected at the end (``retained``): what the retention of a cup depends
+    on, by entry time and speed."""
+    grain = np.flatnonzero(tracker.entered)
+    grain = grain[np.argsort(tracker.entry_time_s[grain], kind="stable")]
+    return {"grain": grain.tolist(), "time_s": tracker.entry_time_s[grain].tolist(),
+            "speed_mps": np.round(tracker.entry_speed_mps[grain], 6).tolist(),
+            "retained": tracker.retained[grain].tolist()}
 
 
 class _EndState:

@@ -104,10 +104,12 @@ def cavity_of(run, mesh_name: str) -> CupCavity | None:
     return CupCavity.of_part(body.params)
 
 
-def cup_contents(run, mesh_name: str, cavity: CupCavity) -> tuple[np.ndarray, np.ndarray]:
+def cup_contents(run, mesh_name: str,
+                 cavity: CupCavity) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Masks ``[n]`` of the grains of a ``TwinRun`` inside `cavity`, the cavity of its coupled
     cup mesh `mesh_name`, now, and of those that cannot leave it (velocities and spin relative
-    to the cup, against the run's gravity)."""
+    to the cup, against the run's gravity); and each grain's speed relative to the cup ``[n]``
+    (m/s; 0 outside the cavity)."""
     state = run.sim.state
     gravity = np.asarray(run.sim.config.gravity_mps2, float)
     gravity_mps2 = float(np.linalg.norm(gravity))
@@ -116,12 +118,14 @@ def cup_contents(run, mesh_name: str, cavity: CupCavity) -> tuple[np.ndarray, np
     local = frame.to_local(state.position_m)
     inside = cavity.contains(local)
     i = np.flatnonzero(inside)
+    velocity = frame.relative_velocity_mps(state.position_m[i], state.velocity_mps[i])
     retained = np.zeros(state.n, bool)
     retained[i] = cavity.cannot_leave(
-        local[i], frame.relative_velocity_mps(state.position_m[i], state.velocity_mps[i]),
-        state.angular_velocity_radps[i] - frame.angular_velocity_radps, state.radius_m[i],
-        up @ frame.rotation, gravity_mps2)
-    return inside, retained
+        local[i], velocity, state.angular_velocity_radps[i] - frame.angular_velocity_radps,
+        state.radius_m[i], up @ frame.rotation, gravity_mps2)
+    speed_mps = np.zeros(state.n)
+    speed_mps[i] = np.linalg.norm(velocity, axis=1)
+    return inside, retained, speed_mps
 
 
 def retained_mass_kg(run, mesh_name: str) -> float | None:
@@ -130,5 +134,5 @@ def retained_mass_kg(run, mesh_name: str) -> float | None:
     cavity = cavity_of(run, mesh_name)
     if cavity is None:
         return None
-    _, retained = cup_contents(run, mesh_name, cavity)
+    _, retained, _ = cup_contents(run, mesh_name, cavity)
     return float(run.sim.state.mass_kg[retained].sum())
