@@ -223,6 +223,15 @@ def test_at_earth_gravity_the_plain_cup_keeps_few_of_the_grains_that_enter(ci_ru
     # least 64, 28 %; unwalled 4-14 %)
     assert run["accounting"]["in_cup"] <= max(inside for _, inside, _, _ in history) / 3
     assert run["held_pct"] < ci_runs["dual_rasp_retention_none"]["held_pct"]
+    # why: they come in far too fast to stay. A grain leaves the cup at rest from its lowest
+    # corner from sqrt(2 g 27.6 mm) = 0.74 m/s up; the guide passes on the teeth's throw (6.8 m/s
+    # tip) less its bounce: entry speeds relative to the cup, seed 0 (cup_entries, session 18),
+    # quartiles 3.76 / 5.18 / 6.19 m/s, the slowest of 169 0.84 m/s. Asserted with room for the
+    # seed: nine in ten entries above 0.74 m/s, the median between 3 x that and the tip speed.
+    speeds = np.array(run["cup_entries"]["speed_mps"])
+    rim_mps = math.sqrt(2 * 9.81 * 0.0276)
+    assert np.mean(speeds > rim_mps) >= 0.9
+    assert 3 * rim_mps < np.median(speeds) < 6.8
 
 
 def test_the_steady_cases_are_their_cases_run_on_with_resting_grains_frozen():
