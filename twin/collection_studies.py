@@ -582,12 +582,9 @@ def run_case(raw: dict, seed: int = 0, out_dir: str | Path | None = None,
         then = with_bed_seed(then, seed)
         later = TwinRun(load(TwinConfig, then["twin"], "twin"), then["dem"], seed=seed)
         carried = GrainTracker(later)
-        carried.entered[:] = tracker.entered
-        carried.entry_time_s[:], carried.entry_speed_mps[:] = (tracker.entry_time_s,
-                                                               tracker.entry_speed_mps)
+        carried.restore(tracker.state(), tracker.steps)
         # the checks made while running: the last row is the end's, from the figures' update
         carried.history = tracker.history[:-1]
-        carried.steps = tracker.steps
         continued = later.run(None, checkpointer=at_end.saved())
         carried.update()
         results["then"] = {**continued, **cup_figures(later, carried, then)}
