@@ -183,8 +183,9 @@ def test_grid_cup_holds_more_than_the_plain_cup_at_enceladus_gravity(ci_runs):
 
 def test_the_cup_entries_are_the_tracked_first_entries(ci_runs):
     # cup_entries lists each entered grain once, at the check that first found it inside: the
-    # entries up to each 2 ms check are that check's entered count, and the retained entries
-    # are the collected of the entered (retained %), in every run with a cup and its run-on.
+    # entries up to each 2 ms check are that check's entered count, the retained entries are
+    # the collected of the entered (retained %), and each speed is its velocity's magnitude (6
+    # decimals each), in every run with a cup and its run-on.
     runs = [r for run in ci_runs.values() for r in (run, run.get("then")) if r and
             "cup_entries" in r]
     assert len(runs) == 5  # 1 g, the plain and grid cups at 1 % g, and two run-ons
@@ -198,6 +199,15 @@ def test_the_cup_entries_are_the_tracked_first_entries(ci_runs):
         kept = round(run["retained_pct"] * run["entered_particles"] / 100)
         assert sum(entries["retained"]) == kept
         assert min(entries["speed_mps"]) > 0.0  # a grain comes in moving
+        velocity = np.array(entries["velocity_mps"])
+        np.testing.assert_allclose(np.linalg.norm(velocity, axis=1), entries["speed_mps"],
+                                   rtol=0, atol=2e-6)
+        # on the cup's axes a grain comes in through the inlet, the cavity's top face, so at its
+        # first check, at most 2 ms later, it is still going down: in that time it cannot reach
+        # the floor 36 mm below the inlet (6.8 m/s tooth tip: 14 mm) and the side walls, whose
+        # normals have no z, do not turn it up; only a strike on another grain could (measured,
+        # seed 0: all 169 / 198 / 222 / 150 entries of the runs, the highest -0.017 m/s)
+        assert np.mean(velocity[:, 2] < 0.0) >= 0.99
 
 
 def test_at_earth_gravity_the_plain_cup_keeps_few_of_the_grains_that_enter(ci_runs):

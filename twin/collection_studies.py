@@ -44,8 +44,8 @@ Measured per grain (:class:`GrainTracker`, every :data:`TRACK_EVERY` MuJoCo step
   tray: 1 g retains 1 / 0 / 1 of 18 / 13 / 16, 1 % g none of 39 / 49 / 54), so the ci
   collection is a lower bound of what the cup keeps (docs/dual_rasp_studies.md);
 * *entries* (``cup_entries`` of the figures): each entered grain's first instant inside and its
-  speed relative to the cup then, and whether it is collected, so a cup's retention can be
-  read by when and how fast its grains came;
+  velocity (cup axes) and speed relative to the cup then, and whether it is collected, so a
+  cup's retention can be read by when, how fast and from where its grains came;
 * accounting at the end: every grain is exactly one of collected, in flight (mobilised, no
   contact, not in the cup; or in transit in the cup), lost (left the domain, or mobilised and
   resting outside the cup) or in bed (never mobilised; a loose 1 % g bed has contact-free grains
@@ -432,7 +432,8 @@ class GrainTracker:
     grains are inside its cavity (``inside`` now, ``entered`` at any check) and which of those
     cannot leave it (``retained`` now, ``twin.cup_retention.cup_contents``); for each entered
     grain, the instant of the first check that found it inside (``entry_time_s``, s) and its
-    speed relative to the cup then (``entry_speed_mps``; both 0 for the grains never in)."""
+    velocity relative to the cup then, on the cup's axes (``entry_velocity_mps`` ``[n, 3]``,
+    z up to the inlet; both 0 for the grains never in)."""
 
     def __init__(self, run):
         self.run = run
@@ -442,7 +443,7 @@ class GrainTracker:
         self.inside = np.zeros(state.n, bool)
         self.retained = np.zeros(state.n, bool)
         self.entry_time_s = np.zeros(state.n)
-        self.entry_speed_mps = np.zeros(state.n)
+        self.entry_velocity_mps = np.zeros((state.n, 3))
         self.history: list[tuple[float, int, int, int]] = []  # (t, inside, entered, retained)
         self.steps = 0  # MuJoCo steps so far
         self._step = run.coupler.step
@@ -460,10 +461,10 @@ class GrainTracker:
         self.run.track_heights()
         if self.cavity is None:
             return
-        self.inside, self.retained, speed_mps = cup_contents(self.run, "cup", self.cavity)
+        self.inside, self.retained, velocity_mps = cup_contents(self.run, "cup", self.cavity)
         time_s = round(float(self.run.data.time), 6)
         new = self.inside & ~self.entered
-        self.entry_time_s[new], self.entry_speed_mps[new] = time_s, speed_mps[new]
+        self.entry_time_s[new], self.entry_velocity_mps[new] = time_s, velocity_mps[new]
         self.entered |= self.inside
         self.history.append((time_s, int(self.inside.sum()), int(self.entered.sum()),
                              int(self.retained.sum())))
@@ -476,15 +477,15 @@ class GrainTracker:
     def state(self) -> dict[str, np.ndarray]:
         """The tracked quantities as named arrays (stored with a checkpoint)."""
         return {"entered": self.entered, "inside": self.inside, "retained": self.retained,
-                "entry_time_s": self.entry_time_s, "entry_speed_mps": self.entry_speed_mps,
+                "entry_time_s": self.entry_time_s, "entry_velocity_mps": self.entry_velocity_mps,
                 "history": np.array(self.history, float).reshape(-1, 4)}
 
     def restore(self, arrays: dict[str, np.ndarray], steps: int) -> None:
         """Return to a :meth:`state` taken after `steps` MuJoCo steps."""
         self.entered[:], self.inside, self.retained = (
             arrays["entered"], arrays["inside"].copy(), arrays["retained"].copy())
-        self.entry_time_s[:], self.entry_speed_mps[:] = (arrays["entry_time_s"],
-                                                         arrays["entry_speed_mps"])
+        self.entry_time_s[:], self.entry_velocity_mps[:] = (arrays["entry_time_s"],
+                                                            arrays["entry_velocity_mps"])
         self.history = [(float(t), int(a), int(b), int(c)) for t, a, b, c in arrays["history"]]
         self.steps = steps
 
@@ -616,10 +617,10 @@ class _TrackedCheckpointer:
     def load(self):
         saved = self.disk.load()
         if saved is not None:
-            if "tracker.entry_time_s" not in saved.arrays or "cpu_s" not in saved.meta:
+            if "tracker.entry_velocity_mps" not in saved.arrays or "cpu_s" not in saved.meta:
                 raise InputError(str(self.disk.path), "a checkpoint without the grain tracker's "
                                  "state (written by twin run, or by a version of this "
-                                 "command without entry times): the cup's "
+                                 "command without entry velocities): the cup's "
                                  "entered grains cannot be resumed; start OUT afresh")
             self.tracker.restore({k[len("tracker."):]: v for k, v in saved.arrays.items()
                                   if k.startswith("tracker.")}, int(saved.meta["step"]))
@@ -655,13 +656,16 @@ def cup_figures(run, tracker: GrainTracker, raw: dict) -> dict:
 
 def cup_entries(tracker: GrainTracker) -> dict[str, list]:
     """Each entered grain, in order of entry: its index (``grain``), the instant of its first
-    check inside the cup (``time_s``), its speed relative to the cup then (``speed_mps``) and
-    whether it is collected at the end (``retained``): what the retention of a cup depends
-    on, by entry time and speed."""
+    check inside the cup (``time_s``), its velocity relative to the cup then on the cup's axes
+    (``velocity_mps``, [x, y, z], z up to the inlet: ``twin.cup_retention.CupCavity``) and
+    speed (``speed_mps``), and whether it is collected at the end (``retained``): what the
+    retention of a cup depends on, by entry time, speed and direction."""
     grain = np.flatnonzero(tracker.entered)
     grain = grain[np.argsort(tracker.entry_time_s[grain], kind="stable")]
+    velocity_mps = tracker.entry_velocity_mps[grain]
     return {"grain": grain.tolist(), "time_s": tracker.entry_time_s[grain].tolist(),
-            "speed_mps": np.round(tracker.entry_speed_mps[grain], 6).tolist(),
+            "velocity_mps": np.round(velocity_mps, 6).tolist(),
+            "speed_mps": np.round(np.linalg.norm(velocity_mps, axis=1), 6).tolist(),
             "retained": tracker.retained[grain].tolist()}
 
 

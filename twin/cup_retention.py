@@ -108,8 +108,9 @@ def cup_contents(run, mesh_name: str,
                  cavity: CupCavity) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Masks ``[n]`` of the grains of a ``TwinRun`` inside `cavity`, the cavity of its coupled
     cup mesh `mesh_name`, now, and of those that cannot leave it (velocities and spin relative
-    to the cup, against the run's gravity); and each grain's speed relative to the cup ``[n]``
-    (m/s; 0 outside the cavity)."""
+    to the cup, against the run's gravity); and each grain's velocity relative to the cup, on
+    the cup's axes ``[n, 3]`` (m/s, :class:`CupCavity`'s frame: z up to the inlet; 0 outside
+    the cavity)."""
     state = run.sim.state
     gravity = np.asarray(run.sim.config.gravity_mps2, float)
     gravity_mps2 = float(np.linalg.norm(gravity))
@@ -123,9 +124,9 @@ def cup_contents(run, mesh_name: str,
     retained[i] = cavity.cannot_leave(
         local[i], velocity, state.angular_velocity_radps[i] - frame.angular_velocity_radps,
         state.radius_m[i], up @ frame.rotation, gravity_mps2)
-    speed_mps = np.zeros(state.n)
-    speed_mps[i] = np.linalg.norm(velocity, axis=1)
-    return inside, retained, speed_mps
+    velocity_local_mps = np.zeros((state.n, 3))
+    velocity_local_mps[i] = velocity @ frame.rotation
+    return inside, retained, velocity_local_mps
 
 
 def retained_mass_kg(run, mesh_name: str) -> float | None:
